@@ -1,0 +1,1 @@
+"""Servo buses: one ``Bus`` interface, backends chosen by protocol name (see ``registry``)."""

@@ -1,0 +1,70 @@
+"""The ``graspbridge`` command line: a thin layer over library functions.
+
+``main(argv=None) -> int`` so tests can call it. Expected failures (bad input, a missing port, a
+servo fault) print one line ``graspbridge: error: ...`` and return 2; bugs keep their traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+from collections.abc import Sequence
+from types import ModuleType
+
+from sim import __version__
+from sim.errors import ConfigError
+
+from . import commands
+from .errors import BridgeError
+
+EXIT_USAGE = 2
+
+
+def _command_modules() -> list[ModuleType]:
+    mods = []
+    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
+        if info.name.startswith("_"):
+            continue
+        mods.append(importlib.import_module(f"{commands.__name__}.{info.name}"))
+    return mods
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="graspbridge",
+        description="Simulate a hand grasping an object and drive a servo hand from it.",
+    )
+    parser.add_argument("--version", action="version", version=f"graspbridge {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for mod in _command_modules():
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
+        mod.configure(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def error_line(err: BaseException) -> str:
+    """The one line a user sees for an expected failure (several problems stay one per line)."""
+    return "\n".join(f"graspbridge: error: {line}" for line in str(err).splitlines() or [""])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except (ConfigError, BridgeError) as err:
+        print(error_line(err), file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("graspbridge: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # e.g. `graspbridge simulate --json | head`
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,26 @@
+"""The distribution lists every package and finds its shipped configs."""
+
+from pathlib import Path
+
+import pytest
+
+from sim.paths import config_dir, resolve_config
+
+tomllib = pytest.importorskip("tomllib")
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_every_package_is_listed_in_pyproject():
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {
+        ".".join(init.parent.relative_to(ROOT).parts)
+        for top in ("sim", "bridge")
+        for init in (ROOT / top).rglob("__init__.py")
+    }
+    assert found <= listed, f"add to pyproject.toml [tool.setuptools] packages: {found - listed}"
+
+
+def test_shipped_scenarios_are_found():
+    assert (config_dir() / "scenarios" / "default.yaml").is_file()
+    assert resolve_config("small_object", "scenarios").name == "small_object.yaml"
