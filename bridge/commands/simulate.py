@@ -1,0 +1,58 @@
+"""``graspbridge simulate``: run one scenario, print the paper's five questions, measured."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+NAME = "simulate"
+HELP = "Run one grasp scenario and report its evaluation (table, or --json)."
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--scenario",
+        metavar="FILE",
+        default=None,
+        help="scenario YAML file or shipped name (default: default)",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        help="override a scenario key, e.g. --set object.mass=2 (repeatable)",
+    )
+    p.add_argument(
+        "--log",
+        metavar="FILE.csv",
+        default=None,
+        help="write the trajectory, one row per step, and FILE.meta.json",
+    )
+    p.add_argument("--json", action="store_true", help="print the evaluation as JSON on stdout")
+
+
+def run(args: argparse.Namespace) -> int:
+    from sim.run import simulate
+    from sim.scenario import load_scenario
+    from sim.trajectory import TrajectoryLog
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    log = TrajectoryLog(args.log, scenario) if args.log else None
+    try:
+        result = simulate([scenario], on_step=log)
+    finally:
+        if log is not None:
+            log.close()
+    metrics = result.metrics[0]
+    if args.json:
+        json.dump({"scenario": scenario.flat(), "metrics": metrics.as_dict()}, sys.stdout, indent=2)
+        print()
+    else:
+        print(f"scenario: {scenario.name}")
+        print(metrics.table())
+        if args.log:
+            print(f"trajectory: {args.log} ({scenario.steps} steps)")
+    return 0
