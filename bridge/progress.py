@@ -1,0 +1,48 @@
+"""Progress on long runs: one self-overwriting line on a terminal, nothing when output is redirected."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import TextIO
+
+
+class Progress:
+    """``update(cycle, total, phase)`` at most a few times a second; ``done()`` ends the line.
+
+    Writes to stderr, and only if stderr is a terminal (so logs, pipes and CI stay clean).
+    """
+
+    def __init__(
+        self,
+        label: str,
+        stream: TextIO | None = None,
+        *,
+        interval_s: float = 0.25,
+        enabled: bool | None = None,
+    ):
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = self.stream.isatty() if enabled is None else enabled
+        self.interval_s = interval_s
+        self._last = 0.0
+        self._shown = False
+
+    def update(self, cycle: int, total: int, phase: str = "", seconds_per_cycle: float = 0.0) -> None:
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if now - self._last < self.interval_s and cycle < total:
+            return
+        self._last = now
+        left = max(0, total - cycle) * seconds_per_cycle
+        text = f"\r{self.label}: cycle {cycle}/{total}  phase {phase:<8}  {left:5.1f} s left"
+        self.stream.write(text)
+        self.stream.flush()
+        self._shown = True
+
+    def done(self) -> None:
+        if self._shown:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._shown = False
