@@ -59,9 +59,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, BridgeError) as err:
         print(error_line(err), file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("graspbridge: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM through bridge.guard.StopRequested
+        signum = getattr(err, "signum", 2)
+        print(f"graspbridge: stopped by signal {signum}", file=sys.stderr)
+        return 128 + signum
     except BrokenPipeError:  # e.g. `graspbridge simulate --json | head`
         return 0
 
