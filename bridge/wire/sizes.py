@@ -1,0 +1,109 @@
+"""Bytes on the wire per transaction, and the cycle rate the wire allows (protocols.md §5).
+
+A control cycle = one sync write of N goals (L_w bytes each) + one read of N present values (L_r
+bytes each): a sync read where the protocol has it, else one READ per servo (Dynamixel 1.0). The
+line is 8N1 (10 bits a byte). Every status packet waits its servo's return delay time (RDT). Byte
+stuffing (Protocol 2.0) adds one byte per FF FF FD in the data and is not counted here.
+
+Checks: Protocol 2.0, L = 4: ``cycle_bytes = 28 + 21 N``; Feetech, L = 2: ``16 + 12 N``.
+"""
+
+from __future__ import annotations
+
+PROTOCOLS = ("dynamixel1", "dynamixel2", "feetech-sts", "feetech-scs")
+BITS_PER_BYTE = 10  # start + 8 data + stop
+
+
+def _p2(protocol: str) -> bool:
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"unknown protocol {protocol!r}; known: {', '.join(PROTOCOLS)}")
+    return protocol == "dynamixel2"
+
+
+def has_sync_read(protocol: str) -> bool:
+    """Dynamixel 2.0 and Feetech have SYNC_READ; Dynamixel 1.0 does not."""
+    _p2(protocol)
+    return protocol != "dynamixel1"
+
+
+def status_bytes(protocol: str, length: int) -> int:
+    """One status packet carrying ``length`` data bytes."""
+    return (11 if _p2(protocol) else 6) + length
+
+
+def read_bytes(protocol: str, length: int) -> int:
+    """One READ request and its status."""
+    return (14 if _p2(protocol) else 8) + status_bytes(protocol, length)
+
+
+def write_bytes(protocol: str, length: int, status: bool = True) -> int:
+    """One WRITE of ``length`` bytes, plus its status when the status return level asks for it."""
+    request = (12 if _p2(protocol) else 7) + length
+    return request + (status_bytes(protocol, 0) if status else 0)
+
+
+def sync_write_bytes(protocol: str, n: int, length: int) -> int:
+    """SYNC_WRITE of ``length`` bytes to ``n`` servos (no reply)."""
+    return (14 if _p2(protocol) else 8) + n * (1 + length)
+
+
+def sync_read_bytes(protocol: str, n: int, length: int) -> int:
+    """SYNC_READ request for ``n`` servos plus their ``n`` status packets."""
+    if not has_sync_read(protocol):
+        raise ValueError(f"{protocol} has no SYNC_READ")
+    return (14 if _p2(protocol) else 8) + n + n * status_bytes(protocol, length)
+
+
+def fast_sync_read_bytes(n: int, length: int) -> int:
+    """Protocol 2.0 FAST_SYNC_READ request plus its one merged status (8 + N·(L+4))."""
+    return 14 + n + 8 + n * (length + 4)
+
+
+def cycle_bytes(
+    protocol: str, n: int, write_length: int | None = None, read_length: int | None = None
+) -> int:
+    """Bytes of one cycle: sync write + sync read (or per-servo READs on Dynamixel 1.0).
+
+    Lengths default to the goal/present position width: 4 on Protocol 2.0, 2 otherwise.
+    """
+    default = 4 if _p2(protocol) else 2
+    lw = default if write_length is None else write_length
+    lr = default if read_length is None else read_length
+    read = sync_read_bytes(protocol, n, lr) if has_sync_read(protocol) else n * read_bytes(protocol, lr)
+    return sync_write_bytes(protocol, n, lw) + read
+
+
+def payload_bytes(n: int, write_length: int, read_length: int) -> int:
+    """The data itself: the theoretical minimum of a cycle."""
+    return n * (write_length + read_length)
+
+
+def byte_time_s(baud: int) -> float:
+    """Seconds one byte takes on the wire at ``baud``."""
+    if baud <= 0:
+        raise ValueError(f"baud {baud} must be positive")
+    return BITS_PER_BYTE / baud
+
+
+def cycle_time_s(
+    protocol: str,
+    n: int,
+    baud: int,
+    return_delay_s: float = 0.0,
+    write_length: int | None = None,
+    read_length: int | None = None,
+) -> float:
+    """Wire-limited seconds per cycle: bytes × byte time + one return delay per status packet."""
+    return cycle_bytes(protocol, n, write_length, read_length) * byte_time_s(baud) + n * return_delay_s
+
+
+def max_cycle_rate_hz(
+    protocol: str,
+    n: int,
+    baud: int,
+    return_delay_s: float = 0.0,
+    write_length: int | None = None,
+    read_length: int | None = None,
+) -> float:
+    """The highest cycle rate the wire allows (e.g. Protocol 2.0, N = 25, 1 Mbaud, RDT 0: ~181 Hz)."""
+    return 1.0 / cycle_time_s(protocol, n, baud, return_delay_s, write_length, read_length)

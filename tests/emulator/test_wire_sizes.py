@@ -1,0 +1,61 @@
+"""Bytes per transaction and wire-limited rates against the table of protocols.md §5."""
+
+from __future__ import annotations
+
+import pytest
+
+from bridge.wire import sizes
+
+
+@pytest.mark.parametrize("n", [1, 5, 16, 25])
+def test_cycle_bytes_formulas(n):
+    assert sizes.cycle_bytes("dynamixel2", n) == 28 + 21 * n
+    assert sizes.cycle_bytes("feetech-sts", n) == 16 + 12 * n
+    assert sizes.cycle_bytes("feetech-scs", n) == 16 + 12 * n
+
+
+@pytest.mark.parametrize(
+    ("n", "dxl", "fast", "per_servo", "feetech", "feetech_per_servo", "ax"),
+    [
+        (5, 133, 106, 280, 76, 155, 103),
+        (16, 364, 260, 896, 208, 496, 312),
+        (25, 553, 386, 1400, 316, 775, 483),
+    ],
+)
+def test_table_rows(n, dxl, fast, per_servo, feetech, feetech_per_servo, ax):
+    assert sizes.cycle_bytes("dynamixel2", n) == dxl
+    assert sizes.sync_write_bytes("dynamixel2", n, 4) + sizes.fast_sync_read_bytes(n, 4) == fast
+    assert n * (sizes.write_bytes("dynamixel2", 4) + sizes.read_bytes("dynamixel2", 4)) == per_servo
+    assert sizes.cycle_bytes("feetech-sts", n) == feetech
+    assert n * (sizes.write_bytes("feetech-sts", 2) + sizes.read_bytes("feetech-sts", 2)) == feetech_per_servo
+    assert sizes.cycle_bytes("dynamixel1", n) == ax
+
+
+def test_split_and_status_level():
+    assert [sizes.sync_write_bytes("dynamixel2", n, 4) for n in (5, 16, 25)] == [39, 94, 139]
+    assert [sizes.sync_read_bytes("dynamixel2", n, 4) for n in (5, 16, 25)] == [94, 270, 414]
+    per_servo_srl1 = [
+        n * (sizes.write_bytes("dynamixel2", 4, status=False) + sizes.read_bytes("dynamixel2", 4))
+        for n in (5, 16, 25)
+    ]
+    assert per_servo_srl1 == [225, 720, 1125]
+    assert sizes.payload_bytes(25, 4, 4) == 200
+
+
+def test_rates():
+    rates = [round(sizes.max_cycle_rate_hz("dynamixel2", n, 1_000_000)) for n in (5, 16, 25)]
+    assert rates == [752, 275, 181]
+    with_rdt = [round(sizes.max_cycle_rate_hz("dynamixel2", n, 1_000_000, 500e-6)) for n in (5, 16, 25)]
+    assert with_rdt == [261, 86, 55]
+    feetech = [round(sizes.max_cycle_rate_hz("feetech-sts", n, 1_000_000)) for n in (5, 16, 25)]
+    assert feetech == [1316, 481, 316]
+    assert sizes.cycle_time_s("dynamixel2", 5, 1_000_000, 500e-6) == pytest.approx(3830e-6)
+
+
+def test_errors():
+    with pytest.raises(ValueError, match="no SYNC_READ"):
+        sizes.sync_read_bytes("dynamixel1", 5, 2)
+    with pytest.raises(ValueError, match="unknown protocol"):
+        sizes.cycle_bytes("mock", 5)
+    with pytest.raises(ValueError, match="positive"):
+        sizes.byte_time_s(0)
