@@ -1,0 +1,615 @@
+"""The ``Bus`` interface: one servo bus (a serial port with servos on it) in raw ticks.
+
+Public methods live here and own everything the backends share: the open/closed lifecycle, retries
+within a bus-level budget (draining the receive buffer between tries), per-servo freshness of every
+read, statistics, status-byte decoding, and the last-line safety guard on goal positions. A backend
+(mock, Dynamixel, Feetech) implements only the small private hooks at the bottom of ``Bus``.
+
+Units: positions, goals and limits are raw servo ticks (ints, signed after decoding); loads are the
+model's raw load/current units (``ServoModel.load_unit``); times are ``clock()`` seconds
+(``time.monotonic`` unless a clock is injected).
+
+Freshness policy: a read that failed after the retry budget is returned as ``Reading(value=None,
+ok=False, time=None, error=...)``. The last good value is never handed out in its place, so a stale
+value can only be used by a caller that kept it itself and knows it is old.
+
+Errors: a failed *read* never raises; the servo's ``Reading`` says it failed (the caller decides how
+many misses to tolerate: ``BusStats.consecutive_failures``). An acknowledged write (torque, a
+register) that gets no answer within the budget raises ``BusTimeoutError``; a port that vanishes
+raises ``PortError``; a goal outside a servo's safe range raises ``SafetyError`` and nothing is sent.
+Every ``BusError`` carries ``servo_id`` where one servo is to blame; ``joint`` is left None here
+(this layer does not know joints) for the drive loop to fill in.
+"""
+
+from __future__ import annotations
+
+import numbers
+import threading
+import time
+from abc import ABC, abstractmethod
+from collections import Counter
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+from bridge.buses.serialport import port_error
+from bridge.errors import BusError, BusTimeoutError, SafetyError, ServoFaultError
+from bridge.servo_models import Register, ServoModel, decode_value, encode_value, get_model
+
+__all__ = ["Bus", "BusStats", "Reading", "StatusDecode", "fresh_values"]
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One servo's answer to one read.
+
+    value: the decoded (signed) register value, or None when the read failed.
+    ok: True only when ``value`` came from this read (fresh).
+    time: ``clock()`` seconds when the answer arrived; None when the read failed.
+    error: why the read failed (``ok=False``), else None.
+    attempts: how many tries it took (1 = first try), or were spent before giving up.
+    fault: hardware faults the servo's status reported with this answer ("overload, overheating"),
+        else None. A reading can be ``ok`` and carry a fault: the value is fresh, the servo is unwell.
+    """
+
+    value: int | None
+    ok: bool
+    time: float | None
+    error: str | None = None
+    attempts: int = 1
+    fault: str | None = None
+
+
+@dataclass(frozen=True)
+class StatusDecode:
+    """What a status packet's error byte says.
+
+    faults: hardware faults by name (overload, overheating, input voltage...).
+    errors: complaints about the instruction (access error, data limit, angle limit...).
+    detail: the byte only says "a hardware fault, ask me" (Dynamixel 2.0 alert bit): read the model's
+        ``hardware_error_status`` register for the names.
+    """
+
+    faults: tuple[str, ...] = ()
+    errors: tuple[str, ...] = ()
+    detail: bool = False
+
+
+@dataclass
+class BusStats:
+    """Counters since the bus was made (or ``reset_stats()``).
+
+    packets_sent: instruction packets put on the wire (a sync read counts once; a Protocol 1.0 ping
+        counts as its PING + READ).
+    retries: per-servo re-tries of reads and acknowledged writes (a sync read re-tried for 2 servos
+        counts 2).
+    attempt_failures: per servo, tries that got no usable answer (each one, including those a retry
+        later fixed).
+    read_failures: per servo, reads handed back as not ok after the whole budget.
+    consecutive_failures: per servo, failed reads since its last good one (0 when healthy).
+    bytes_written / bytes_read: bytes through the serial port (0 on the mock).
+    """
+
+    packets_sent: int = 0
+    retries: int = 0
+    attempt_failures: Counter = field(default_factory=Counter)
+    read_failures: Counter = field(default_factory=Counter)
+    consecutive_failures: Counter = field(default_factory=Counter)
+    bytes_written: int = 0
+    bytes_read: int = 0
+
+    def copy(self) -> BusStats:
+        return BusStats(
+            self.packets_sent,
+            self.retries,
+            Counter(self.attempt_failures),
+            Counter(self.read_failures),
+            Counter(self.consecutive_failures),
+            self.bytes_written,
+            self.bytes_read,
+        )
+
+
+def fresh_values(readings: Mapping[int, Reading]) -> dict[int, int]:
+    """Only the fresh values of a read: {servo_id: value} for the readings that are ok."""
+    return {sid: r.value for sid, r in readings.items() if r.ok and r.value is not None}
+
+
+class Bus(ABC):
+    """One servo bus. Construct, then ``open()`` (or use it as a context manager); ``close()`` is
+    idempotent and safe after a failed open.
+
+    port: any string the backend opens (a device path, a pty path, a pyserial URL; "mock" for the mock).
+    baud: line speed (bit/s).
+    servos: {servo_id: ServoModel (or a model name)} -- the servos this bus commands and reads.
+    retries: re-tries per servo after a failed read or unacknowledged write (the bus's budget).
+    timeout_s: per-reply timeout; None = the SDK's own (about 34 ms at 1 Mbps).
+    safe_ranges: {servo_id: (lo, hi)} ticks a goal may take; default the model's ``tick_range``.
+    clock: the time source for ``Reading.time`` (seconds, monotonic).
+    """
+
+    protocol: ClassVar[str] = ""  # the registry name: "mock", "dynamixel2", ...
+    id_range: ClassVar[range] = range(0, 253)  # the servo IDs a scan tries by default
+    has_sync_read: ClassVar[bool] = True  # the protocol has SYNC_READ (per-model support is data too)
+
+    def __init__(
+        self,
+        port: str,
+        baud: int,
+        servos: Mapping[int, ServoModel | str],
+        *,
+        retries: int = 2,
+        timeout_s: float | None = None,
+        safe_ranges: Mapping[int, tuple[int, int]] | None = None,
+        clock: Callable[[], float] | None = None,
+    ):
+        self._is_open = False  # first, so close() on a half-built bus is harmless
+        self._lock = threading.RLock()
+        self.port = str(port)
+        self.baud = int(baud)
+        if not isinstance(retries, int) or retries < 0:
+            raise BusError(f"retries must be a whole number >= 0, got {retries!r}")
+        self.retries = retries
+        if timeout_s is not None and not timeout_s > 0:
+            raise BusError(f"timeout_s must be > 0 s, got {timeout_s!r}")
+        self.timeout_s = timeout_s
+        self._clock = clock or time.monotonic
+        self.servos: dict[int, ServoModel] = {}
+        for sid, model in servos.items():
+            model = get_model(model) if isinstance(model, str) else model
+            if not isinstance(sid, int) or sid not in self.id_range:
+                raise BusError(
+                    f"servo ID {sid!r} is outside {self.protocol}'s IDs "
+                    f"{self.id_range.start}..{self.id_range.stop - 1}",
+                    servo_id=sid if isinstance(sid, int) else None,
+                )
+            if self.protocol != "mock" and model.protocol != self.protocol:
+                raise BusError(
+                    f"servo {sid} is a {model.name}, which speaks {model.protocol}, not {self.protocol}",
+                    servo_id=sid,
+                )
+            self.servos[sid] = model
+        self.safe_ranges: dict[int, tuple[int, int]] = {}
+        for sid, model in self.servos.items():
+            lo, hi = (safe_ranges or {}).get(sid, model.tick_range)
+            mlo, mhi = model.tick_range
+            if not (mlo <= lo <= hi <= mhi):
+                raise SafetyError(
+                    f"servo {sid}: safe range {lo}..{hi} ticks must be ordered and inside the "
+                    f"{model.name}'s range {mlo}..{mhi}"
+                )
+            self.safe_ranges[sid] = (int(lo), int(hi))
+        unknown = sorted(set(safe_ranges or {}) - set(self.servos))
+        if unknown:
+            raise BusError(f"safe_ranges names servos not on this bus: {unknown}", servo_id=unknown[0])
+        self.stats = BusStats()
+        self._status_seen: dict[int, int] = {}  # filled by backends during one hook call
+        self._failure_seen: dict[int, str] = {}
+        self._last_status: dict[int, int] = {}
+        self._faults: dict[int, tuple[str, ...]] = {}
+
+    # ------------------------------------------------------------------ lifecycle
+    @property
+    def is_open(self) -> bool:
+        return self._is_open
+
+    def open(self) -> Bus:
+        """Open the port. A missing, busy or inaccessible port raises ``PortError``; nothing is sent.
+        Opening an open bus does nothing. Returns self."""
+        with self._lock:
+            if self._is_open:
+                return self
+            try:
+                self._open()
+            except BaseException as err:
+                try:
+                    self._close()
+                except Exception:  # cleanup of a half-open port must not mask err
+                    pass
+                if isinstance(err, BusError) or not isinstance(err, OSError):
+                    raise
+                raise port_error(self.port, err) from err
+            self._is_open = True  # last: a failed open leaves the bus closed
+            return self
+
+    def close(self) -> None:
+        """Close the port. Idempotent; never raises for a port that is already gone. Torque is left
+        as it is: call ``torque_off_all()`` first on an exit path."""
+        with self._lock:
+            if not self._is_open:
+                return
+            self._is_open = False
+            try:
+                self._close()
+            except OSError:
+                pass
+
+    def __enter__(self) -> Bus:
+        return self.open()
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        state = "open" if self._is_open else "closed"
+        return f"{type(self).__name__}({self.port!r}, {self.baud}, servos={sorted(self.servos)}, {state})"
+
+    # ------------------------------------------------------------------ discovery
+    def ping(self, servo_id: int, *, retries: int | None = None) -> int | None:
+        """The model number servo ``servo_id`` answers with, or None if it does not answer within
+        ``retries`` re-tries (default: the bus's budget)."""
+        self._require_open()
+        budget = self.retries if retries is None else retries
+        for attempt in range(budget + 1):
+            if attempt:
+                self._retry_pause()
+                self.stats.retries += 1
+            number = self._call(self._ping, servo_id)
+            self._absorb_statuses()
+            if number is not None:
+                return int(number)
+        return None
+
+    def scan(
+        self, ids: Iterable[int] | None = None, *, retries: int = 0
+    ) -> list[tuple[int, int, str | None]]:
+        """Ping every ID in ``ids`` (default: every ID the protocol allows) and list the servos that
+        answer: [(servo_id, model_number, model name or None if the number is unknown)]."""
+        from bridge.servo_models import model_by_number
+
+        found = []
+        for sid in self.id_range if ids is None else ids:
+            number = self.ping(sid, retries=retries)
+            if number is not None:
+                model = model_by_number(self.protocol, number)
+                found.append((sid, number, model.name if model else None))
+        return found
+
+    # ------------------------------------------------------------------ goals and torque
+    def check_goals(self, goals: Mapping[int, int]) -> None:
+        """Raise ``SafetyError`` (naming every servo, value and limit) if any goal is not an integer
+        tick inside its servo's safe range, or names a servo not on this bus. Sends nothing."""
+        problems = []
+        first: tuple[int, object, tuple[int, int] | None] | None = None
+        for sid, ticks in goals.items():
+            if sid not in self.servos:
+                problems.append(f"servo {sid} is not on this bus (servos: {sorted(self.servos)})")
+                first = first or (sid, ticks, None)
+                continue
+            lo, hi = self.safe_ranges[sid]
+            if isinstance(ticks, bool) or not isinstance(ticks, numbers.Integral):
+                problems.append(f"servo {sid}: goal {ticks!r} is not a whole number of ticks")
+            elif not lo <= ticks <= hi:
+                problems.append(f"servo {sid}: goal {int(ticks)} ticks is outside its safe range {lo}..{hi}")
+            else:
+                continue
+            first = first or (sid, ticks, (lo, hi))
+        if problems:
+            err = SafetyError("refused, nothing sent: " + "; ".join(problems))
+            err.servo_id, err.value, err.limit = first  # type: ignore[attr-defined]
+            err.joint = None  # type: ignore[attr-defined]  # the drive loop may name it
+            raise err
+
+    def write_goals(self, goals: Mapping[int, int]) -> None:
+        """Send goal positions {servo_id: ticks} -- one sync-write packet for the whole bus where the
+        protocol has it. The last-line guard runs first: one bad goal and nothing is sent."""
+        self._require_open()
+        self.check_goals(goals)
+        if not goals:
+            return
+        self._sync_write_named("goal_position", {sid: int(v) for sid, v in goals.items()})
+
+    def set_torque(self, ids: Iterable[int], on: bool) -> None:
+        """Turn torque on or off on each servo, acknowledged per servo, re-tried within the budget.
+        Every servo is tried; then ``BusTimeoutError`` names those that never acknowledged."""
+        self._require_open()
+        failed = self._write_each("torque_enable", {sid: int(bool(on)) for sid in self._check_ids(ids)})
+        if failed:
+            sid = next(iter(failed))
+            raise BusTimeoutError(
+                f"torque {'on' if on else 'off'} not acknowledged by servo(s) "
+                + ", ".join(f"{s} ({why})" for s, why in failed.items()),
+                servo_id=sid,
+            )
+
+    def torque_off_all(self) -> dict[int, str]:
+        """Turn torque off on every servo of this bus, for exit paths: never raises. A broadcast sync
+        write goes first (reaches every live servo at once), then an acknowledged write per servo.
+        Returns {servo_id: why} for the servos that did not acknowledge (empty = all off)."""
+        with self._lock:
+            if not self._is_open:
+                return {sid: "bus not open" for sid in self.servos}
+            try:
+                self._drain()
+            except Exception:  # best effort on the way out
+                pass
+            try:
+                self._sync_write_named("torque_enable", dict.fromkeys(self.servos, 0))
+            except Exception:  # the per-servo writes below report what failed
+                pass
+            try:
+                return self._write_each("torque_enable", dict.fromkeys(self.servos, 0))
+            except Exception as err:
+                return {sid: f"{type(err).__name__}: {err}" for sid in self.servos}
+
+    # ------------------------------------------------------------------ reads
+    def read_positions(self, ids: Iterable[int] | None = None) -> dict[int, Reading]:
+        """Present position (ticks) of each servo (default: all): one sync-read request per cycle
+        where the protocol and model have it, else one READ per servo. Failed servos are re-tried
+        (only they) within the budget; good values from a partly failed sync read are kept."""
+        return self.read_register("present_position", ids)
+
+    def read_loads(self, ids: Iterable[int] | None = None) -> dict[int, Reading]:
+        """Present load or current of each servo (the model's ``load_register``; signed, in
+        ``ServoModel.load_unit``), like ``read_positions``. A model with no load register gives
+        ``Reading(None, ok=False, error="... has no load register")``."""
+        ids = self._check_ids(ids)
+        out: dict[int, Reading] = {}
+        by_reg: dict[str, list[int]] = {}
+        for sid in ids:
+            name = self.servos[sid].load_register
+            if name is None:
+                out[sid] = Reading(None, False, None, error=f"{self.servos[sid].name} has no load register")
+            else:
+                by_reg.setdefault(name, []).append(sid)
+        for name, group in by_reg.items():
+            out.update(self.read_register(name, group))
+        return {sid: out[sid] for sid in ids}
+
+    def read_register(self, name: str, ids: Iterable[int] | None = None) -> dict[int, Reading]:
+        """Any control-table item by name (see ``servo_models``), decoded, per servo, with retries."""
+        self._require_open()
+        ids = self._check_ids(ids)
+        for sid in ids:
+            self.servos[sid].reg(name)  # KeyError naming the model if it has no such item
+        with self._lock:
+            results: dict[int, Reading] = {}
+            attempts = Counter()
+            pending = list(ids)
+            reasons: dict[int, str] = {}
+            for attempt in range(self.retries + 1):
+                if not pending:
+                    break
+                if attempt:
+                    self._retry_pause()
+                    self.stats.retries += len(pending)
+                raw = self._read_once(name, pending, reasons)
+                now = self._clock()
+                failed = []
+                for sid in pending:
+                    attempts[sid] += 1
+                    value = raw.get(sid)
+                    if value is None:
+                        self.stats.attempt_failures[sid] += 1
+                        failed.append(sid)
+                        continue
+                    model = self.servos[sid]
+                    fault = self._faults.get(sid)
+                    results[sid] = Reading(
+                        decode_value(model.reg(name), value),
+                        True,
+                        now,
+                        attempts=attempts[sid],
+                        fault=", ".join(fault) if fault else None,
+                    )
+                    self.stats.consecutive_failures[sid] = 0
+                pending = failed
+            for sid in pending:
+                self.stats.read_failures[sid] += 1
+                self.stats.consecutive_failures[sid] += 1
+                results[sid] = Reading(
+                    None, False, None, error=reasons.get(sid, "no reply"), attempts=attempts[sid]
+                )
+            return {sid: results[sid] for sid in ids}
+
+    def write_register(self, servo_id: int, name: str, value: int) -> None:
+        """Write one control-table item on one servo, acknowledged, re-tried within the budget.
+        Goal positions go through the safety guard. Raises ``BusTimeoutError`` or ``BusError``."""
+        self._require_open()
+        self._check_ids([servo_id])
+        if name == "goal_position":
+            self.check_goals({servo_id: value})
+        failed = self._write_each(name, {servo_id: int(value)})
+        if failed:
+            raise BusTimeoutError(
+                f"servo {servo_id}: write of {name}={value} failed: {failed[servo_id]}", servo_id=servo_id
+            )
+
+    # ------------------------------------------------------------------ faults
+    def faults(self) -> dict[int, tuple[str, ...]]:
+        """{servo_id: fault names} for the servos whose last status reported a hardware fault."""
+        return {sid: f for sid, f in self._faults.items() if f}
+
+    def last_status(self) -> dict[int, int]:
+        """{servo_id: the raw error byte of its last status packet}."""
+        return dict(self._last_status)
+
+    def check_faults(self) -> None:
+        """Raise ``ServoFaultError`` for the first servo whose last status reported a fault."""
+        for sid, names in self.faults().items():
+            raise ServoFaultError(f"servo {sid} reports {', '.join(names)}", servo_id=sid)
+
+    def reset_stats(self) -> None:
+        self.stats = BusStats()
+
+    # ------------------------------------------------------------------ for backends
+    def _record_status(self, servo_id: int, error_byte: int) -> None:
+        """Backends call this for every status packet they receive (its ID and error byte)."""
+        self._status_seen[servo_id] = error_byte
+
+    def _record_failure(self, servo_id: int, reason: str) -> None:
+        """Backends call this when a servo's answer is missing or unusable (why, in a few words)."""
+        self._failure_seen[servo_id] = reason
+
+    def _decode_status(self, model: ServoModel, error_byte: int) -> StatusDecode:
+        """Default: every known bit of ``model.error_bits`` is a hardware fault; unknown bits ignored."""
+        names = tuple(name for bit, name in model.error_bits.items() if error_byte & bit)
+        return StatusDecode(faults=names)
+
+    # ------------------------------------------------------------------ internals
+    def _require_open(self) -> None:
+        if not self._is_open:
+            raise BusError(f"bus on {self.port} is not open")
+
+    def _check_ids(self, ids: Iterable[int] | None) -> list[int]:
+        if ids is None:
+            return list(self.servos)
+        ids = list(dict.fromkeys(ids))
+        unknown = [sid for sid in ids if sid not in self.servos]
+        if unknown:
+            raise BusError(
+                f"servo {unknown[0]} is not on the bus on {self.port} (servos: {sorted(self.servos)})",
+                servo_id=unknown[0],
+            )
+        return ids
+
+    def _call(self, hook: Callable, *args):
+        """Run one backend hook; a failing port becomes ``PortError``."""
+        try:
+            return hook(*args)
+        except BusError:
+            raise
+        except OSError as err:
+            raise port_error(self.port, err) from err
+
+    def _retry_pause(self) -> None:
+        """Between tries: drain the receive buffer so a late reply is not read as the next answer."""
+        self._call(self._drain)
+
+    def _absorb_statuses(self, *, detail_ok: bool = True) -> dict[int, StatusDecode]:
+        """Decode the status bytes the last hook recorded; update faults; return them per servo."""
+        seen, self._status_seen = self._status_seen, {}
+        decoded = {}
+        for sid, byte in seen.items():
+            previous = self._last_status.get(sid)
+            self._last_status[sid] = byte
+            model = self.servos.get(sid)
+            if model is None:
+                continue
+            dec = self._decode_status(model, byte)
+            faults = dec.faults
+            if dec.detail and previous == byte and self._faults.get(sid):
+                faults = self._faults[sid]  # same alert as last time: no need to ask again
+            elif dec.detail and detail_ok and model.has("hardware_error_status"):
+                faults = faults + self._hardware_detail(sid, model)
+            elif dec.detail and not faults:
+                faults = self._faults.get(sid) or ("hardware error",)
+            self._faults[sid] = faults
+            decoded[sid] = dec
+        return decoded
+
+    def _hardware_detail(self, sid: int, model: ServoModel) -> tuple[str, ...]:
+        reg = model.reg("hardware_error_status")
+        self.stats.packets_sent += 1
+        raw = self._call(self._read, sid, reg)
+        self._absorb_statuses(detail_ok=False)
+        self._failure_seen.pop(sid, None)
+        if raw is None:
+            return self._faults.get(sid) or ("hardware error (details unreadable)",)
+        names = tuple(name for bit, name in model.hardware_error_bits.items() if raw & bit)
+        return names or ("hardware error",)
+
+    def _groups(self, name: str, ids: Iterable[int]) -> dict[tuple[int, int], list[int]]:
+        """Servos grouped by where the named item lives (address, size): one sync op per group."""
+        groups: dict[tuple[int, int], list[int]] = {}
+        for sid in ids:
+            reg = self.servos[sid].reg(name)
+            groups.setdefault((reg.address, reg.size), []).append(sid)
+        return groups
+
+    def _read_once(self, name: str, ids: list[int], reasons: dict[int, str]) -> dict[int, int | None]:
+        """One try at reading ``name`` from ``ids``: sync read per group where possible, else per
+        servo. Returns {id: raw or None}; fills ``reasons`` for the failed ones."""
+        out: dict[int, int | None] = {}
+        for group in self._groups(name, ids).values():
+            reg = self.servos[group[0]].reg(name)
+            sync = [s for s in group if self.has_sync_read and self.servos[s].sync_read]
+            single = [s for s in group if s not in sync]
+            if sync:
+                self.stats.packets_sent += 1
+                out.update(self._call(self._sync_read, reg, sync))
+            for sid in single:
+                self.stats.packets_sent += 1
+                out[sid] = self._call(self._read, sid, reg)
+            decoded = self._absorb_statuses()
+            for sid in group:
+                dec = decoded.get(sid)
+                if out.get(sid) is not None and dec is not None and dec.errors:
+                    out[sid] = None
+                    self._failure_seen[sid] = "servo refused: " + ", ".join(dec.errors)
+        for sid in ids:
+            if out.get(sid) is None:
+                out[sid] = None
+                reasons[sid] = self._failure_seen.get(sid, "no reply")
+        self._failure_seen.clear()
+        return out
+
+    def _sync_write_named(self, name: str, values: Mapping[int, int]) -> None:
+        """Encode and send {id: value} of item ``name``: one sync-write packet per register group."""
+        with self._lock:
+            for group in self._groups(name, values).values():
+                reg = self.servos[group[0]].reg(name)
+                raw = {sid: encode_value(self.servos[sid].reg(name), values[sid]) for sid in group}
+                self.stats.packets_sent += 1
+                self._call(self._sync_write, reg, raw)
+
+    def _write_each(self, name: str, values: Mapping[int, int]) -> dict[int, str]:
+        """Acknowledged single writes with retries; returns {id: why} for those that failed."""
+        failed: dict[int, str] = {}
+        with self._lock:
+            for sid, value in values.items():
+                reg = self.servos[sid].reg(name)
+                raw = encode_value(reg, value)
+                why = "no reply"
+                for attempt in range(self.retries + 1):
+                    if attempt:
+                        self._retry_pause()
+                        self.stats.retries += 1
+                    self.stats.packets_sent += 1
+                    acked = self._call(self._write, sid, reg, raw)
+                    dec = self._absorb_statuses().get(sid)
+                    why = self._failure_seen.pop(sid, "no reply")
+                    if acked and dec is not None and dec.errors:
+                        raise BusError(
+                            f"servo {sid} refused {name}={value}: {', '.join(dec.errors)}", servo_id=sid
+                        )
+                    if acked:
+                        break
+                    self.stats.attempt_failures[sid] += 1
+                else:
+                    failed[sid] = why
+            self._failure_seen.clear()
+        return failed
+
+    # ------------------------------------------------------------------ backend hooks
+    @abstractmethod
+    def _open(self) -> None:
+        """Open the port (raise ``PortError`` or ``OSError`` if it cannot be opened)."""
+
+    @abstractmethod
+    def _close(self) -> None:
+        """Release the port; must work on a half-opened port."""
+
+    @abstractmethod
+    def _ping(self, servo_id: int) -> int | None:
+        """Model number, or None if no answer."""
+
+    @abstractmethod
+    def _sync_write(self, reg: Register, raw: Mapping[int, int]) -> None:
+        """One packet writing raw (unsigned, already encoded) values of ``reg`` to several servos."""
+
+    @abstractmethod
+    def _sync_read(self, reg: Register, ids: list[int]) -> dict[int, int | None]:
+        """One request reading ``reg`` from ``ids``: {id: raw unsigned value, or None if it failed}."""
+
+    @abstractmethod
+    def _read(self, servo_id: int, reg: Register) -> int | None:
+        """Read one raw value from one servo, or None."""
+
+    @abstractmethod
+    def _write(self, servo_id: int, reg: Register, raw: int) -> bool:
+        """Write one raw value to one servo; True if the servo acknowledged it."""
+
+    @abstractmethod
+    def _drain(self) -> None:
+        """Read and discard whatever is waiting in the receive buffer."""

@@ -1,0 +1,106 @@
+"""What the two SDK backends share about the serial port.
+
+Both vendor SDKs open ``serial.Serial(port=name)``, which accepts only device paths. ``UrlPort`` is
+a mixin for their ``PortHandler`` classes that instead opens the name with
+``serial.serial_for_url`` -- so a device path, a pty path, ``loop://`` or ``spy://...`` all work --
+locks it exclusively (a second program gets "busy", not garbled packets), counts the bytes written
+and read, lets the bus fix the reply timeout, and drains the receive buffer in ``clearPort`` (the
+Feetech SDK's ``clearPort`` only flushes output). ``port_error`` turns an OS error into one
+``PortError`` line with a hint.
+
+pyserial is imported only when a port is opened.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+
+from bridge.errors import PortError
+
+__all__ = ["UrlPort", "port_error"]
+
+_HINTS = {
+    errno.ENOENT: "no such device: is the adapter plugged in? (ls /dev/ttyUSB* /dev/ttyACM*)",
+    errno.ENODEV: "no such device: is the adapter plugged in?",
+    errno.EACCES: "permission denied: add your user to the dialout group "
+    "(sudo usermod -aG dialout $USER, then log in again)",
+    errno.EPERM: "permission denied: add your user to the dialout group",
+    errno.EBUSY: "busy: another program is using it (another graspbridge, a servo tool, ModemManager?)",
+    errno.EAGAIN: "busy: another program has it open and locked (another graspbridge or a servo tool?)",
+    errno.EIO: "input/output error: was the adapter unplugged?",
+}
+
+
+def port_error(port: str, err: BaseException) -> PortError:
+    """One clear ``PortError`` for a port that could not be opened or used: port, reason, hint."""
+    code = getattr(err, "errno", None)
+    if code is None and "exclusively lock" in str(err):
+        code = errno.EAGAIN
+    reason = os.strerror(code) if isinstance(code, int) else str(err)
+    hint = _HINTS.get(code)
+    perr = PortError(f"cannot use port {port}: {reason}" + (f" -- {hint}" if hint else ""))
+    perr.errno = code
+    return perr
+
+
+class UrlPort:
+    """Mixin for an SDK ``PortHandler``: put it first in the bases (``class P(UrlPort, PortHandler)``).
+
+    Attributes set by the bus: ``fixed_timeout_ms`` (None = the SDK's timeout) and the counters
+    ``bytes_written`` / ``bytes_read``.
+    """
+
+    fixed_timeout_ms: float | None = None
+    bytes_written: int = 0
+    bytes_read: int = 0
+
+    def setupPort(self, cflag_baud):  # noqa: N802 - SDK method name
+        import serial
+
+        if self.is_open:
+            self.closePort()
+        self.ser = serial.serial_for_url(
+            self.port_name,
+            baudrate=self.baudrate,
+            bytesize=serial.EIGHTBITS,
+            timeout=0,
+            exclusive=True,
+        )
+        self.is_open = True
+        self.ser.reset_input_buffer()
+        self.tx_time_per_byte = (1000.0 / self.baudrate) * 10.0
+        return True
+
+    def closePort(self):  # noqa: N802
+        if self.ser is not None:
+            self.ser.close()
+        self.is_open = False
+
+    def clearPort(self):  # noqa: N802 - called before every transmit: drop stale input
+        self.ser.reset_input_buffer()
+
+    def drain(self) -> int:
+        """Discard everything waiting in the receive buffer; returns how many bytes were read."""
+        if self.ser is None:
+            return 0
+        self.ser.reset_input_buffer()
+        waiting = self.ser.in_waiting
+        junk = self.ser.read(waiting) if waiting else b""
+        self.is_using = False
+        return len(junk)
+
+    def writePort(self, packet):  # noqa: N802
+        n = self.ser.write(bytes(packet))
+        self.bytes_written += n or 0
+        return n
+
+    def readPort(self, length):  # noqa: N802
+        data = self.ser.read(length)
+        self.bytes_read += len(data)
+        return data
+
+    def setPacketTimeout(self, packet_length):  # noqa: N802
+        if self.fixed_timeout_ms is not None:
+            return self.setPacketTimeoutMillis(self.fixed_timeout_ms)
+        return super().setPacketTimeout(packet_length)
