@@ -1,0 +1,172 @@
+# sim25: the simulated hand's finger joints, one Dynamixel XL330-M288 per joint (Protocol 2.0).
+# 19 servos (IDs 1..19) drive the 19 finger joints; the palm's 6 DOF are unmapped (the arm moves the
+# palm), so '25' counts the chain's degrees of freedom, not servos. Direct drive: ratio 1, offset 0,
+# zero at the centre tick 2048; directions differ per joint, as servos are mounted both ways.
+name: sim25
+buses:
+  main: {protocol: dynamixel2, port: /dev/ttyUSB0, baud: 1000000}
+speed_limit: 4.0                # rad/s at each servo shaft
+
+joints:                       # limits [lo, hi] in rad of every mapped joint
+  thumb_proximal_x:       [-0.2, 1.2]
+  thumb_proximal_y:       [-0.6, 0.6]
+  thumb_intermediate_x:   [0.0, 1.4]
+  index_proximal_x:       [-0.3, 1.6]
+  index_proximal_y:       [-0.35, 0.35]
+  index_intermediate_x:   [0.0, 1.8]
+  index_distal_x:         [0.0, 1.4]
+  middle_proximal_x:      [-0.3, 1.6]
+  middle_proximal_y:      [-0.35, 0.35]
+  middle_intermediate_x:  [0.0, 1.8]
+  middle_distal_x:        [0.0, 1.4]
+  ring_proximal_x:        [-0.3, 1.6]
+  ring_proximal_y:        [-0.35, 0.35]
+  ring_intermediate_x:    [0.0, 1.8]
+  ring_distal_x:          [0.0, 1.4]
+  pinky_proximal_x:       [-0.3, 1.6]
+  pinky_proximal_y:       [-0.35, 0.35]
+  pinky_intermediate_x:   [0.0, 1.8]
+  pinky_distal_x:         [0.0, 1.4]
+
+# The palm's six degrees of freedom (translation and rotation) are the arm's job.
+unmapped: [palm]
+
+servos:
+  # thumb
+  - id: 1
+    model: xl330-m288
+    bus: main
+    name: thumb_mcp_flex
+    joints: {thumb_proximal_x: 1.0}
+    calibration: {zero: 2048, direction: 1, min: 1853, max: 2895}
+    load_threshold: 300
+  - id: 2
+    model: xl330-m288
+    bus: main
+    name: thumb_mcp_spread
+    joints: {thumb_proximal_y: 1.0}
+    calibration: {zero: 2048, direction: -1, min: 1592, max: 2504}
+    load_threshold: 300
+  - id: 3
+    model: xl330-m288
+    bus: main
+    name: thumb_pip
+    joints: {thumb_intermediate_x: 1.0}
+    calibration: {zero: 2048, direction: 1, min: 1984, max: 3025}
+    load_threshold: 300
+  # index
+  - id: 4
+    model: xl330-m288
+    bus: main
+    name: index_mcp_flex
+    joints: {index_proximal_x: 1.0}
+    calibration: {zero: 2048, direction: 1, min: 1788, max: 3156}
+    load_threshold: 300
+  - id: 5
+    model: xl330-m288
+    bus: main
+    name: index_mcp_spread
+    joints: {index_proximal_y: 1.0}
+    calibration: {zero: 2048, direction: 1, min: 1755, max: 2341}
+    load_threshold: 300
+  - id: 6
+    model: xl330-m288
+    bus: main
+    name: index_pip
+    joints: {index_intermediate_x: 1.0}
+    calibration: {zero: 2048, direction: -1, min: 810, max: 2112}
+    load_threshold: 300
+  - id: 7
+    model: xl330-m288
+    bus: main
+    name: index_dip
+    joints: {index_distal_x: 1.0}
+    calibration: {zero: 2048, direction: -1, min: 1071, max: 2112}
+    load_threshold: 300
+  # middle
+  - id: 8
+    model: xl330-m288
+    bus: main
+    name: middle_mcp_flex
+    joints: {middle_proximal_x: 1.0}
+    calibration: {zero: 2048, direction: -1, min: 940, max: 2308}
+    load_threshold: 300
+  - id: 9
+    model: xl330-m288
+    bus: main
+    name: middle_mcp_spread
+    joints: {middle_proximal_y: 1.0}
+    calibration: {zero: 2048, direction: 1, min: 1755, max: 2341}
+    load_threshold: 300
+  - id: 10
+    model: xl330-m288
+    bus: main
+    name: middle_pip
+    joints: {middle_intermediate_x: 1.0}
+    calibration: {zero: 2048, direction: 1, min: 1984, max: 3286}
+    load_threshold: 300
+  - id: 11
+    model: xl330-m288
+    bus: main
+    name: middle_dip
+    joints: {middle_distal_x: 1.0}
+    calibration: {zero: 2048, direction: 1, min: 1984, max: 3025}
+    load_threshold: 300
+  # ring
+  - id: 12
+    model: xl330-m288
+    bus: main
+    name: ring_mcp_flex
+    joints: {ring_proximal_x: 1.0}
+    calibration: {zero: 2048, direction: 1, min: 1788, max: 3156}
+    load_threshold: 300
+  - id: 13
+    model: xl330-m288
+    bus: main
+    name: ring_mcp_spread
+    joints: {ring_proximal_y: 1.0}
+    calibration: {zero: 2048, direction: -1, min: 1755, max: 2341}
+    load_threshold: 300
+  - id: 14
+    model: xl330-m288
+    bus: main
+    name: ring_pip
+    joints: {ring_intermediate_x: 1.0}
+    calibration: {zero: 2048, direction: -1, min: 810, max: 2112}
+    load_threshold: 300
+  - id: 15
+    model: xl330-m288
+    bus: main
+    name: ring_dip
+    joints: {ring_distal_x: 1.0}
+    calibration: {zero: 2048, direction: 1, min: 1984, max: 3025}
+    load_threshold: 300
+  # pinky
+  - id: 16
+    model: xl330-m288
+    bus: main
+    name: pinky_mcp_flex
+    joints: {pinky_proximal_x: 1.0}
+    calibration: {zero: 2048, direction: -1, min: 940, max: 2308}
+    load_threshold: 300
+  - id: 17
+    model: xl330-m288
+    bus: main
+    name: pinky_mcp_spread
+    joints: {pinky_proximal_y: 1.0}
+    calibration: {zero: 2048, direction: -1, min: 1755, max: 2341}
+    load_threshold: 300
+  - id: 18
+    model: xl330-m288
+    bus: main
+    name: pinky_pip
+    joints: {pinky_intermediate_x: 1.0}
+    calibration: {zero: 2048, direction: 1, min: 1984, max: 3286}
+    load_threshold: 300
+  - id: 19
+    model: xl330-m288
+    bus: main
+    name: pinky_dip
+    joints: {pinky_distal_x: 1.0}
+    calibration: {zero: 2048, direction: -1, min: 1071, max: 2112}
+    load_threshold: 300
