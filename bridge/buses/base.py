@@ -312,15 +312,20 @@ class Bus(ABC):
                 servo_id=sid,
             )
 
-    def torque_off_all(self) -> dict[int, str]:
+    def torque_off_all(self) -> list[BusError]:
         """Turn torque off on every servo of this bus, for exit paths: never raises. A broadcast sync
         write goes first (reaches every live servo at once), then an acknowledged write per servo.
-        Returns {servo_id: why} for the servos that did not acknowledge (empty = all off)."""
+        Returns one ``BusError`` (with ``servo_id``) per servo that did not acknowledge; [] = all off."""
         with self._lock:
             if not self._is_open:
-                return {sid: "bus not open" for sid in self.servos}
+                return [
+                    BusError(
+                        f"servo {sid}: torque not turned off: bus on {self.port} is not open", servo_id=sid
+                    )
+                    for sid in self.servos
+                ]
             try:
-                self._drain()
+                self._call(self._drain)
             except Exception:  # best effort on the way out
                 pass
             try:
@@ -328,9 +333,13 @@ class Bus(ABC):
             except Exception:  # the per-servo writes below report what failed
                 pass
             try:
-                return self._write_each("torque_enable", dict.fromkeys(self.servos, 0))
+                failed = self._write_each("torque_enable", dict.fromkeys(self.servos, 0))
             except Exception as err:
-                return {sid: f"{type(err).__name__}: {err}" for sid in self.servos}
+                failed = dict.fromkeys(self.servos, f"{type(err).__name__}: {err}")
+            return [
+                BusTimeoutError(f"servo {sid}: torque off not acknowledged ({why})", servo_id=sid)
+                for sid, why in failed.items()
+            ]
 
     # ------------------------------------------------------------------ reads
     def read_positions(self, ids: Iterable[int] | None = None) -> dict[int, Reading]:
@@ -471,6 +480,12 @@ class Bus(ABC):
             raise
         except OSError as err:
             raise port_error(self.port, err) from err
+        finally:
+            self._after_io()
+
+    def _after_io(self) -> None:
+        """Called after every hook: a serial backend copies its byte counters into ``stats`` here."""
+        return None
 
     def _retry_pause(self) -> None:
         """Between tries: drain the receive buffer so a late reply is not read as the next answer."""
@@ -534,9 +549,9 @@ class Bus(ABC):
             decoded = self._absorb_statuses()
             for sid in group:
                 dec = decoded.get(sid)
-                if out.get(sid) is not None and dec is not None and dec.errors:
+                if dec is not None and dec.errors:
                     out[sid] = None
-                    self._failure_seen[sid] = "servo refused: " + ", ".join(dec.errors)
+                    self._failure_seen[sid] = "servo refused the read: " + ", ".join(dec.errors)
         for sid in ids:
             if out.get(sid) is None:
                 out[sid] = None

@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import errno
 import os
+from collections.abc import Callable
 
 from bridge.errors import PortError
 
-__all__ = ["UrlPort", "port_error"]
+__all__ = ["UrlPort", "collect_replies", "port_error"]
 
 _HINTS = {
     errno.ENOENT: "no such device: is the adapter plugged in? (ls /dev/ttyUSB* /dev/ttyACM*)",
@@ -104,3 +105,41 @@ class UrlPort:
         if self.fixed_timeout_ms is not None:
             return self.setPacketTimeoutMillis(self.fixed_timeout_ms)
         return super().setPacketTimeout(packet_length)
+
+
+def collect_replies(
+    rx: Callable[[], tuple[list[int], int]],
+    ids: list[int],
+    *,
+    success: int,
+    timeout: int,
+    id_at: int,
+    error_at: int,
+    data_at: int,
+    size: int,
+) -> tuple[dict[int, tuple[int, bytes]], dict[int, str]]:
+    """Read the status packets a sync read asked for, by the ID each one carries.
+
+    ``rx()`` is the SDK's packet receiver: (packet bytes, result code). Unlike the SDKs' group
+    readers, a missing or corrupt reply does not throw away the replies after it: every packet that
+    arrives is kept for its ID until all answered or the reply timer ran out.
+    Returns ({id: (error byte, data)}, {id: why it is missing}).
+    """
+    got: dict[int, tuple[int, bytes]] = {}
+    wanted = set(ids)
+    corrupt = 0
+    for _ in range(2 * len(ids) + 2):  # every call ends with one packet, one corrupt chunk, or timeout
+        if wanted <= got.keys():
+            break
+        packet, result = rx()
+        if result == success:
+            sid = packet[id_at]
+            data = bytes(packet[data_at : data_at + size])
+            if sid in wanted and sid not in got:
+                got[sid] = (packet[error_at], data)
+        elif result == timeout:
+            break
+        else:
+            corrupt += 1
+    why = "no valid reply (a corrupt packet was seen)" if corrupt else "no reply (timeout)"
+    return got, {sid: why for sid in ids if sid not in got}

@@ -1,0 +1,102 @@
+"""Dynamixel buses through ``dynamixel_sdk``: Protocol 2.0 (X series) and Protocol 1.0 (AX-12A).
+
+Per cycle, goals go out as one SYNC_WRITE (``GroupSyncWrite``); positions and currents come back
+with one SYNC_READ (``GroupSyncRead``'s request; the replies are collected by ID, see ``sdkbus``)
+on Protocol 2.0. Protocol 1.0 has no SYNC_READ, so each servo is read with its own READ. The SDK's
+``GroupBulkRead`` is not used: under Protocol 1.0 it is broken in SDK 4.1.0 (protocols.md §2).
+
+Status error byte: Protocol 2.0 carries an error number (bits 0-6: an instruction the servo
+refused) and an alert bit (bit 7: a hardware fault, whose names are read from Hardware Error Status,
+register 70). Protocol 1.0 carries a bit mask; voltage, overheating and overload are faults, the
+other bits (angle limit, range, checksum, instruction) are refusals.
+
+Writes that want an answer assume the factory Status Return Level (2: every instruction answers).
+"""
+
+from __future__ import annotations
+
+from types import ModuleType
+from typing import ClassVar
+
+import dynamixel_sdk
+
+from bridge.buses.base import StatusDecode
+from bridge.buses.sdkbus import SerialSdkBus
+from bridge.servo_models import ServoModel
+
+__all__ = ["Dynamixel1Bus", "Dynamixel2Bus", "DynamixelBus"]
+
+# Protocol 2.0 status error numbers (protocols.md §1.4).
+P2_ERROR_NUMBERS = {
+    0x01: "result fail",
+    0x02: "instruction error",
+    0x03: "CRC error",
+    0x04: "data range error",
+    0x05: "data length error",
+    0x06: "data limit error",
+    0x07: "access error",
+}
+P2_ALERT = 0x80
+# Protocol 1.0 error bits that are hardware faults; the others say the instruction was refused.
+P1_FAULT_BITS = 0x01 | 0x04 | 0x20  # input voltage, overheating, overload
+
+
+class DynamixelBus(SerialSdkBus):
+    """A Dynamixel bus; use ``Dynamixel2Bus`` or ``Dynamixel1Bus`` (registry: dynamixel2/dynamixel1).
+    Constructor: see ``Bus``."""
+
+    protocol_version: ClassVar[float] = 2.0
+
+    def _sdk(self) -> ModuleType:
+        return dynamixel_sdk
+
+    def _new_packet_handler(self):
+        return dynamixel_sdk.PacketHandler(self.protocol_version)
+
+    def _ping(self, servo_id: int) -> int | None:
+        number, result, error = self._ph.ping(self._port, servo_id)
+        if result != dynamixel_sdk.COMM_SUCCESS:
+            self._record_failure(servo_id, self._why(result))
+            return None
+        self._record_status(servo_id, error)
+        return number
+
+
+class Dynamixel2Bus(DynamixelBus):
+    """Dynamixel Protocol 2.0 (XL330-M288, XM430-W350): sync write + sync read."""
+
+    protocol = "dynamixel2"
+    protocol_version = 2.0
+    id_range = range(0, 253)  # 0..252 (0xFC); 0xFD is never used, 0xFE is broadcast
+    has_sync_read = True
+    _ID_AT, _ERROR_AT, _DATA_AT = 4, 8, 9
+
+    def _rx(self) -> tuple[list[int], int]:
+        return self._ph.rxPacket(self._port, False)
+
+    def _decode_status(self, model: ServoModel, error_byte: int) -> StatusDecode:
+        number = error_byte & 0x7F
+        errors = (P2_ERROR_NUMBERS.get(number, f"error {number}"),) if number else ()
+        return StatusDecode(errors=errors, detail=bool(error_byte & P2_ALERT))
+
+
+class Dynamixel1Bus(DynamixelBus):
+    """Dynamixel Protocol 1.0 (AX-12A): sync write + one READ per servo (no SYNC_READ in 1.0)."""
+
+    protocol = "dynamixel1"
+    protocol_version = 1.0
+    id_range = range(0, 254)  # 0..253; 0xFE is broadcast
+    has_sync_read = False
+    _ID_AT, _ERROR_AT, _DATA_AT = 2, 4, 5
+
+    def _rx(self) -> tuple[list[int], int]:
+        return self._ph.rxPacket(self._port)
+
+    def _ping(self, servo_id: int) -> int | None:
+        self.stats.packets_sent += 1  # the SDK's ping is PING + READ(model number)
+        return super()._ping(servo_id)
+
+    def _decode_status(self, model: ServoModel, error_byte: int) -> StatusDecode:
+        faults = tuple(n for bit, n in model.error_bits.items() if error_byte & bit & P1_FAULT_BITS)
+        errors = tuple(n for bit, n in model.error_bits.items() if error_byte & bit & ~P1_FAULT_BITS)
+        return StatusDecode(faults=faults, errors=errors)

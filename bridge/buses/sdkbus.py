@@ -1,0 +1,191 @@
+"""The part of a serial ``Bus`` that is the same for both vendor SDKs (Dynamixel, Feetech).
+
+The SDKs are used for framing only (checksums/CRC, byte stuffing, the receive state machine);
+register values are encoded and decoded here per servo model (``servo_models.to_bytes`` /
+``from_bytes``), never with the SDKs' word helpers -- whose byte order, in the Feetech SDK, is a
+module global. A sync read collects its replies by the ID each carries (``collect_replies``), so a
+servo that does not answer costs only its own value.
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from collections.abc import Mapping
+from types import ModuleType
+from typing import ClassVar
+
+from bridge.buses.base import Bus
+from bridge.buses.serialport import UrlPort, collect_replies
+from bridge.errors import BusError
+from bridge.servo_models import Register, from_bytes, to_bytes
+
+__all__ = ["SerialSdkBus"]
+
+
+class SerialSdkBus(Bus):
+    """The part of a ``Bus`` that is the same for both vendor SDKs: the port (``UrlPort``), byte
+    counting, draining, and register access through the SDK's framing with bytes encoded here
+    (``servo_models.to_bytes`` / ``from_bytes``, per model), never through the SDK's word helpers.
+
+    Subclasses set the packet offsets and provide ``_sdk()``, ``_new_packet_handler()``, ``_rx()``
+    and ``_ping()``.
+    """
+
+    byte_order: ClassVar[str] = "little"  # for IDs that are not in ``servos`` (scan)
+    _ID_AT: ClassVar[int]
+    _ERROR_AT: ClassVar[int]
+    _DATA_AT: ClassVar[int]
+    _port_classes: ClassVar[dict[str, type]] = {}
+
+    def __init__(self, *args, **kw):
+        super().__init__(*args, **kw)
+        self._port = None
+        self._ph = None
+        self._seen_written = 0
+        self._seen_read = 0
+
+    @abstractmethod
+    def _sdk(self) -> ModuleType:
+        """The SDK module (dynamixel_sdk or scservo_sdk)."""
+
+    @abstractmethod
+    def _new_packet_handler(self):
+        """The SDK packet handler for this bus."""
+
+    @abstractmethod
+    def _rx(self) -> tuple[list[int], int]:
+        """Receive one status packet: (packet, result code)."""
+
+    # ---------------------------------------------------------------- port
+    def _open(self) -> None:
+        sdk = self._sdk()
+        cls = self._port_classes.get(sdk.__name__)
+        if cls is None:
+            cls = type(f"Url{sdk.__name__}PortHandler", (UrlPort, sdk.PortHandler), {})
+            self._port_classes[sdk.__name__] = cls
+        port = cls(self.port)
+        if port.getCFlagBaud(self.baud) <= 0:
+            allowed = [b for b in _CANDIDATE_BAUDS if port.getCFlagBaud(b) > 0]
+            raise BusError(
+                f"baud {self.baud} is not supported by the {self.protocol} SDK; use one of "
+                + ", ".join(map(str, allowed))
+            )
+        port.fixed_timeout_ms = None if self.timeout_s is None else self.timeout_s * 1000.0
+        self._port = port
+        self._ph = self._new_packet_handler()
+        self._seen_written = self._seen_read = 0
+        port.setBaudRate(self.baud)  # opens the port (pyserial errors are OSErrors)
+
+    def _close(self) -> None:
+        port, self._port = self._port, None
+        if port is not None and port.is_open:
+            port.closePort()
+
+    def _drain(self) -> None:
+        if self._port is not None and self._port.is_open:
+            self._port.drain()
+
+    def _after_io(self) -> None:
+        port = self._port
+        if port is None:
+            return
+        self.stats.bytes_written += port.bytes_written - self._seen_written
+        self.stats.bytes_read += port.bytes_read - self._seen_read
+        self._seen_written, self._seen_read = port.bytes_written, port.bytes_read
+
+    # ---------------------------------------------------------------- encoding
+    def _encode(self, sid: int, reg: Register, raw: int) -> list[int]:
+        model = self.servos.get(sid)
+        return list(to_bytes(model, reg, raw) if model else raw.to_bytes(reg.size, self.byte_order))
+
+    def _decode(self, sid: int, data: bytes) -> int:
+        model = self.servos.get(sid)
+        return from_bytes(model, data) if model else int.from_bytes(data, self.byte_order)
+
+    def _why(self, result: int) -> str:
+        sdk = self._sdk()
+        return {
+            sdk.COMM_RX_TIMEOUT: "no reply (timeout)",
+            sdk.COMM_RX_CORRUPT: "corrupt reply",
+            sdk.COMM_TX_FAIL: "could not transmit",
+            sdk.COMM_PORT_BUSY: "port busy with another transaction",
+        }.get(result, self._ph.getTxRxResult(result) if self._ph else str(result))
+
+    # ---------------------------------------------------------------- hooks
+    def _sync_write(self, reg: Register, raw: Mapping[int, int]) -> None:
+        sdk = self._sdk()
+        group = sdk.GroupSyncWrite(self._port, self._ph, reg.address, reg.size)
+        for sid, value in raw.items():
+            group.addParam(sid, self._encode(sid, reg, value))
+        result = group.txPacket()
+        if result != sdk.COMM_SUCCESS:
+            raise BusError(f"sync write to servos {sorted(raw)} on {self.port} failed: {self._why(result)}")
+
+    def _sync_read(self, reg: Register, ids: list[int]) -> dict[int, int | None]:
+        sdk = self._sdk()
+        group = sdk.GroupSyncRead(self._port, self._ph, reg.address, reg.size)
+        for sid in ids:
+            group.addParam(sid)
+        result = group.txPacket()
+        if result != sdk.COMM_SUCCESS:
+            for sid in ids:
+                self._record_failure(sid, f"sync read not sent: {self._why(result)}")
+            return dict.fromkeys(ids)
+        got, missing = collect_replies(
+            self._rx,
+            ids,
+            success=sdk.COMM_SUCCESS,
+            timeout=sdk.COMM_RX_TIMEOUT,
+            id_at=self._ID_AT,
+            error_at=self._ERROR_AT,
+            data_at=self._DATA_AT,
+            size=reg.size,
+        )
+        out: dict[int, int | None] = {}
+        for sid in ids:
+            if sid in got:
+                error, data = got[sid]
+                self._record_status(sid, error)
+                out[sid] = self._decode(sid, data) if len(data) == reg.size else None
+                if out[sid] is None:
+                    self._record_failure(sid, "reply carried no data")
+            else:
+                out[sid] = None
+                self._record_failure(sid, missing[sid])
+        return out
+
+    def _read(self, servo_id: int, reg: Register) -> int | None:
+        data, result, error = self._ph.readTxRx(self._port, servo_id, reg.address, reg.size)
+        if result != self._sdk().COMM_SUCCESS:
+            self._record_failure(servo_id, self._why(result))
+            return None
+        self._record_status(servo_id, error)
+        if len(data) != reg.size:
+            self._record_failure(servo_id, "reply carried no data")
+            return None
+        return self._decode(servo_id, bytes(data))
+
+    def _write(self, servo_id: int, reg: Register, raw: int) -> bool:
+        data = self._encode(servo_id, reg, raw)
+        result, error = self._ph.writeTxRx(self._port, servo_id, reg.address, reg.size, data)
+        if result != self._sdk().COMM_SUCCESS:
+            self._record_failure(servo_id, self._why(result))
+            return False
+        self._record_status(servo_id, error)
+        return True
+
+
+_CANDIDATE_BAUDS = (
+    9600,
+    19200,
+    38400,
+    57600,
+    115200,
+    128000,
+    250000,
+    500000,
+    1000000,
+    2000000,
+    3000000,
+    4000000,
+)
