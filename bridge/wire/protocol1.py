@@ -53,6 +53,11 @@ def encode_status(packet_id: int, error: int, params: bytes | bytearray = b"") -
     return _frame(packet_id, error, bytes(params))
 
 
+def instruction_size(packet: Instruction) -> int:
+    """Bytes ``packet`` takes on the wire: 6 + params."""
+    return 6 + len(packet.params)
+
+
 class StreamParser:
     """Finds packets in a byte stream: header search, resync on garbage, length and checksum checks.
 

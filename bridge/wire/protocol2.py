@@ -94,6 +94,11 @@ def encode_fast_status(blocks: Sequence[tuple[int, int, bytes]]) -> bytes:
     return bytes(out)
 
 
+def instruction_size(packet: Instruction) -> int:
+    """Bytes ``packet`` takes on the wire (stuffing included): 10 + params + inserted FDs."""
+    return 9 + len(stuff(bytes((packet.instruction,)) + packet.params))
+
+
 def _find_header(buf: bytearray, start: int = 0) -> int:
     """Index of the next FF FF FD not followed by FD (-1 if none; len-3 if the 4th byte is missing)."""
     i = buf.find(b"\xff\xff\xfd", start)

@@ -1,0 +1,438 @@
+"""One emulated servo: control-table memory, firmware write rules, motion, and what it received.
+
+Memory holds every register in the model's byte order, exactly as the wire carries it. Motion is
+computed from elapsed time (monotonic clock) whenever the servo is touched, never by a thread: the
+servo moves toward its goal at its speed limit while torque is on, and stops at an obstacle set with
+:meth:`EmulatedServo.block_at`.
+
+Thread safety: every public method takes the emulator's lock, so tests may inspect a servo while the
+emulator thread answers requests.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import Enum
+
+from ..servo_models import Register, ServoModel, decode_value, encode_value, get_model
+from .models import MOTION, FirmwareRules, MotionFacts
+from .spec import EmulatedServoSpec
+
+# Fault kinds -> (Protocol 2.0 Hardware Error Status bit, Protocol 1.0 / Feetech status error bit).
+FAULT_BITS = {"voltage": (0x01, 0x01), "overheat": (0x04, 0x04), "overload": (0x20, 0x20)}
+OVERHEAT_TEMPERATURE = 85  # °C reported after an overheat fault
+
+
+class WriteResult(Enum):
+    """Why a firmware refused a write (protocol-neutral; each firmware maps it to its error byte)."""
+
+    OK = "ok"
+    ACCESS = "access"  # read-only or undefined address, or past the end of the table
+    LENGTH = "length"  # part of a multi-byte item (Protocol 2.0)
+    LOCKED = "locked"  # EEPROM while torque is on (P2) or while Lock is set (P1)
+    RANGE = "range"  # a value the item does not take (Torque Enable other than 0/1)
+    LIMIT = "limit"  # a goal outside the Min/Max Position Limit registers
+
+
+@dataclass(frozen=True)
+class WriteRecord:
+    """A write the servo received (accepted or not): monotonic time (s), address, raw bytes."""
+
+    time: float
+    address: int
+    data: bytes
+    instruction: str  # "write", "sync_write", "bulk_write", "action"
+    result: WriteResult
+
+
+@dataclass(frozen=True)
+class GoalWrite:
+    """A goal position the servo received: value (ticks, host sign), whether the firmware took it,
+    and whether it lay inside the spec's safe limits."""
+
+    time: float
+    value: int
+    accepted: bool
+    within_limits: bool
+
+
+class EmulatedServo:
+    """The state of one servo. Created by :class:`bridge.emulator.Emulator`; tests get it from
+    ``emulator.servo(id)``."""
+
+    def __init__(
+        self,
+        spec: EmulatedServoSpec,
+        rules: FirmwareRules,
+        lock: threading.RLock | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ):
+        self.spec = spec
+        self.id = spec.id
+        self.model: ServoModel = get_model(spec.model_name)
+        self.facts: MotionFacts = MOTION[self.model.name]
+        self.rules = rules
+        self._lock = lock or threading.RLock()
+        self._clock = clock
+        regs = self.model.registers
+        size = max(rules.memory_size, max(r.address + r.size for r in regs.values()))
+        self._mem = bytearray(size)
+        self._owner: list[str | None] = [None] * size
+        for name, reg in regs.items():
+            for a in range(reg.address, reg.address + reg.size):
+                self._owner[a] = name
+        lo, hi = self.model.tick_range
+        self.limits: tuple[int, int] = tuple(spec.limits) if spec.limits else (lo, hi)  # type: ignore[assignment]
+        start = spec.initial_position
+        self._pos: float = float(start if start is not None else (self.limits[0] + self.limits[1] + 1) // 2)
+        self._t = clock()
+        self._load = 0
+        self._block: tuple[int, int, int] | None = None  # (tick, side, load)
+        self._fault_bits = 0  # P1/Feetech status error bits latched by a fault
+        self.dead = False
+        self.pending_write: tuple[int, bytes] | None = None  # REG_WRITE waiting for ACTION
+        self.writes: list[WriteRecord] = []
+        self.goal_writes: list[GoalWrite] = []
+        self.counters: dict[str, int] = dict.fromkeys(
+            ("pings", "reads", "writes", "refused", "replies", "dropped", "corrupted", "late"), 0
+        )
+        self._power_on()
+
+    # --- registers ---------------------------------------------------------------------------------
+
+    def _reg(self, name: str) -> Register:
+        return self.model.reg(name)
+
+    def _get(self, name: str) -> int:
+        reg = self._reg(name)
+        raw = int.from_bytes(self._mem[reg.address : reg.address + reg.size], self.model.byte_order)
+        return decode_value(reg, raw)
+
+    def _set(self, name: str, value: int) -> None:
+        reg = self._reg(name)
+        raw = encode_value(reg, int(value))
+        self._mem[reg.address : reg.address + reg.size] = raw.to_bytes(reg.size, self.model.byte_order)
+
+    def _set_clamped(self, name: str, value: float) -> None:
+        reg = self._reg(name)
+        if reg.sign_bit is None:
+            top = (1 << (8 * reg.size)) - 1
+            v = min(max(round(abs(value)) if value < 0 else round(value), 0), top)
+        else:
+            top = (1 << reg.sign_bit) - 1 if reg.sign_magnitude else (1 << (8 * reg.size - 1)) - 1
+            v = min(max(round(value), -top), top)
+        self._set(name, v)
+
+    def _power_on(self) -> None:
+        """Power-on memory: register defaults, model number, per-model facts, then the spec."""
+        self._mem[:] = bytes(len(self._mem))
+        for name, reg in self.model.registers.items():
+            if reg.default:
+                self._set(name, reg.default)
+        self._set("model_number", self.model.model_number)
+        self._set("id", self.id)
+        for name, value in self.facts.power_on.items():
+            if self.model.has(name):
+                self._set(name, value)
+        if self.spec.register_limits:
+            self._set("min_position_limit", self.spec.register_limits[0])
+            self._set("max_position_limit", self.spec.register_limits[1])
+        for name, value in self.spec.registers.items():
+            self._set(name, value)
+        self._set_clamped("goal_position", self._pos)  # real servos power up holding where they are
+        self._refresh(0.0, self._pos)
+
+    # --- motion ------------------------------------------------------------------------------------
+
+    def _torque(self) -> bool:
+        return self._get("torque_enable") == 1
+
+    def _latched(self) -> bool:
+        """A fault that holds torque off (P2: Hardware Error Status bits in Shutdown; others: any)."""
+        if self.model.has("hardware_error_status"):
+            return bool(self._get("hardware_error_status") & self._get("shutdown"))
+        return bool(self._fault_bits)
+
+    def _limits_active(self) -> bool:
+        lo, hi = self._get("min_position_limit"), self._get("max_position_limit")
+        if self.model.has("operating_mode"):
+            mode = self._get("operating_mode")
+            if self.rules.name == "dynamixel2" and mode not in (3, 5):  # position, current-based position
+                return False
+            if self.rules.name != "dynamixel2" and mode != 0:  # Feetech position mode
+                return False
+        return not (lo == 0 and hi == 0)  # AX wheel mode / Feetech multi-turn
+
+    def _target(self) -> int:
+        goal = self._get("goal_position")
+        if self.rules.goal_outside_limits == "clamp" and self._limits_active():
+            goal = min(max(goal, self._get("min_position_limit")), self._get("max_position_limit"))
+        return goal
+
+    def speed(self) -> float:
+        """The speed limit on the way to the goal (ticks/s)."""
+        f = self.facts
+        cap = f.max_speed if self.spec.speed is None else float(self.spec.speed)
+        if f.speed_limit_register and self.spec.speed is None:
+            limit = self._get(f.speed_limit_register) * f.speed_unit
+            if limit > 0:
+                cap = limit
+        v = abs(self._get(f.speed_register)) * f.speed_unit
+        return min(v, cap) if v > 0 else cap
+
+    def _advance(self, now: float | None = None) -> None:
+        now = self._clock() if now is None else now
+        dt = now - self._t
+        self._t = max(now, self._t)
+        target = float(self._target())
+        pushing = False
+        if self._block is not None:
+            tick, side, _ = self._block
+            if side > 0 and target > tick:
+                target, pushing = float(tick), True
+            elif side < 0 and target < tick:
+                target, pushing = float(tick), True
+        torque = self._torque()
+        velocity = 0.0
+        if torque and self._pos != target:
+            v = self.speed()
+            d = target - self._pos
+            if dt > 0:
+                step = v * dt
+                self._pos = target if abs(d) <= step else self._pos + math.copysign(step, d)
+            if self._pos != target:
+                velocity = math.copysign(v, d)
+        pressed = pushing and torque and self._pos == target
+        load = self._block[1] * self._block[2] if pressed and self._block else self._load
+        self._refresh(velocity, self._pos, load)
+
+    def _refresh(self, velocity: float, pos: float, load: int | None = None) -> None:
+        f = self.facts
+        self._set_clamped("present_position", pos)
+        self._set_clamped(f.velocity_register, velocity / f.speed_unit)
+        if self.model.has("moving"):
+            self._set("moving", 1 if velocity else 0)
+        self._set_clamped(f.load_register, self._load if load is None else load)
+
+    # --- firmware operations (called by the protocol handlers, under the lock) ---------------------
+
+    def answers(self, kind: str) -> bool:
+        """Whether the Status Return Level lets the servo reply to a ``kind`` ("read"/"write")."""
+        level = self._get(self.rules.srl_register)
+        return kind in self.rules.srl_replies.get(level, frozenset({"read", "write"}))
+
+    def return_delay_s(self) -> float:
+        """Return Delay Time register × 2 µs."""
+        return self._get("return_delay_time") * 2e-6 if self.model.has("return_delay_time") else 0.0
+
+    def read(self, address: int, length: int, now: float) -> tuple[WriteResult, bytes]:
+        self._advance(now)
+        self.counters["reads"] += 1
+        if length <= 0 or address + length > len(self._mem):
+            return WriteResult.ACCESS, b""
+        return WriteResult.OK, bytes(self._mem[address : address + length])
+
+    def check(self, address: int, data: bytes) -> WriteResult:
+        """What the firmware would say to writing ``data`` at ``address`` (nothing is changed)."""
+        result, _ = self._check(address, data)
+        return result
+
+    def _check(self, address: int, data: bytes) -> tuple[WriteResult, bytearray]:
+        end = address + len(data)
+        if not data or end > len(self._mem):
+            return WriteResult.ACCESS, self._mem
+        names = self._owner[address:end]
+        if None in names:
+            return WriteResult.ACCESS, self._mem
+        touched = dict.fromkeys(names)  # in address order, once each
+        new = bytearray(self._mem)
+        new[address:end] = data
+        rules = self.rules
+        lock_reg = rules.eeprom_locked_by
+        locked = lock_reg is not None and self.model.has(lock_reg) and self._get(lock_reg) != 0
+        for name in touched:
+            reg = self._reg(name)
+            if reg.access == "r":
+                return WriteResult.ACCESS, self._mem
+            if not rules.partial_writes and (reg.address < address or reg.address + reg.size > end):
+                return WriteResult.LENGTH, self._mem
+            if reg.area == "eeprom" and locked:
+                return WriteResult.LOCKED, self._mem
+        if "torque_enable" in touched and not rules.name.startswith("feetech"):
+            reg = self._reg("torque_enable")
+            if new[reg.address] not in (0, 1):
+                return WriteResult.RANGE, self._mem
+        if "goal_position" in touched and rules.goal_outside_limits == "refuse":
+            goal = self._decode(new, "goal_position")
+            lo = self._decode(new, "min_position_limit")
+            hi = self._decode(new, "max_position_limit")
+            if self._limits_active() and not lo <= goal <= hi:
+                return WriteResult.LIMIT, self._mem
+        return WriteResult.OK, new
+
+    def _decode(self, mem: bytearray, name: str) -> int:
+        reg = self._reg(name)
+        raw = int.from_bytes(mem[reg.address : reg.address + reg.size], self.model.byte_order)
+        return decode_value(reg, raw)
+
+    def write(self, address: int, data: bytes, now: float, instruction: str = "write") -> WriteResult:
+        """Apply a write as the firmware would; record it (and the goal in it) either way."""
+        self._advance(now)
+        data = bytes(data)
+        result, new = self._check(address, data)
+        self.counters["writes"] += 1
+        self.writes.append(WriteRecord(now, address, data, instruction, result))
+        goal = self._reg("goal_position")
+        if address < goal.address + goal.size and goal.address < address + len(data):
+            merged = bytearray(self._mem)
+            end = min(address + len(data), len(merged))
+            merged[address:end] = data[: end - address]
+            value = self._decode(merged, "goal_position")
+            lo, hi = self.limits
+            self.goal_writes.append(GoalWrite(now, value, result is WriteResult.OK, lo <= value <= hi))
+        if result is not WriteResult.OK:
+            self.counters["refused"] += 1
+            return result
+        torque = self._reg("torque_enable")
+        if address <= torque.address < address + len(data) and self._latched():
+            new[torque.address] = 0  # after a shutdown only a reboot (or clearing the fault) re-enables
+        self._mem[:] = new
+        self._advance(now)
+        return result
+
+    def reboot(self, now: float) -> None:
+        """REBOOT: faults cleared, torque off, RAM back to power-on values, holding where it is."""
+        self._advance(now)
+        pos = self._pos
+        self._fault_bits = 0
+        self._power_on()
+        self._pos = pos
+        self._set_clamped("goal_position", pos)
+        self._refresh(0.0, pos)
+
+    def firmware_version(self) -> int:
+        for name in ("firmware_version", "firmware_major"):
+            if self.model.has(name):
+                return self._get(name)
+        return 0
+
+    def status_error_bits(self) -> int:
+        """Latched P1/Feetech status error bits (0 on Protocol 2.0, which uses the Alert bit)."""
+        return self._fault_bits
+
+    def alert(self) -> bool:
+        """Protocol 2.0: Hardware Error Status is non-zero (the Alert bit of every status)."""
+        return self.model.has("hardware_error_status") and self._get("hardware_error_status") != 0
+
+    # --- test hooks and inspection (public, locked) ------------------------------------------------
+
+    def reg(self, name: str) -> int:
+        """A register's value by name (host units, sign decoded), after bringing motion up to now."""
+        with self._lock:
+            self._advance()
+            return self._get(name)
+
+    def set_reg(self, name: str, value: int) -> None:
+        """Set a register directly, bypassing the firmware's rules (a test's hand on the memory)."""
+        with self._lock:
+            self._advance()
+            self._set(name, value)
+            if name == "present_position":
+                self._pos = float(value)
+
+    @property
+    def memory(self) -> bytes:
+        """A snapshot of the control table, as the wire carries it."""
+        with self._lock:
+            self._advance()
+            return bytes(self._mem)
+
+    @property
+    def position(self) -> float:
+        """The shaft position (ticks, fractional while moving)."""
+        with self._lock:
+            self._advance()
+            return self._pos
+
+    def set_position(self, ticks: float) -> None:
+        """Move the shaft from outside (e.g. a person turning a finger with torque off)."""
+        with self._lock:
+            self._advance()
+            self._pos = float(ticks)
+            self._refresh(0.0, self._pos)
+
+    @property
+    def torque(self) -> bool:
+        with self._lock:
+            return self._torque()
+
+    @property
+    def violations(self) -> list[GoalWrite]:
+        """Every goal received outside the safe limits (accepted by the firmware or not)."""
+        with self._lock:
+            return [g for g in self.goal_writes if not g.within_limits]
+
+    def set_load(self, value: int) -> None:
+        """The load/current the servo reports when not pressed against an obstacle (register units)."""
+        with self._lock:
+            self._advance()
+            encode_value(self._reg(self.facts.load_register), int(value))  # raises if it does not fit
+            self._load = int(value)
+            self._advance()
+
+    def block_at(self, tick: int, load: int | None = None, direction: int | None = None) -> None:
+        """An obstacle at ``tick``: the servo cannot pass it, and while pushed against it reports
+        ``load`` (default: the model's contact load), signed by the push direction.
+
+        ``direction`` (+1/-1) is the side it approaches from; default: from where it is now.
+        """
+        with self._lock:
+            self._advance()
+            side = direction if direction is not None else (1 if self._pos <= tick else -1)
+            if side not in (1, -1):
+                raise ValueError(f"direction must be +1 or -1, not {direction}")
+            self._block = (int(tick), side, self.facts.contact_load if load is None else int(load))
+            self._advance()
+
+    def clear_block(self) -> None:
+        with self._lock:
+            self._advance()
+            self._block = None
+            self._advance()
+
+    def trigger(self, kind: str) -> None:
+        """A hardware fault: ``overload``, ``overheat`` or ``voltage`` (see faults.py)."""
+        if kind not in FAULT_BITS:
+            raise ValueError(f"unknown hardware fault {kind!r}; known: {', '.join(FAULT_BITS)}")
+        with self._lock:
+            self._advance()
+            p2_bit, bit = FAULT_BITS[kind]
+            if self.model.has("hardware_error_status"):
+                self._set("hardware_error_status", self._get("hardware_error_status") | p2_bit)
+            else:
+                self._fault_bits |= bit
+            if kind == "overheat":
+                self._set("present_temperature", OVERHEAT_TEMPERATURE)
+            if kind == "overload":
+                self._load = self.facts.contact_load
+            if self._latched():
+                self._set("torque_enable", 0)
+            self._advance()
+
+    def clear_fault(self) -> None:
+        """Clear latched hardware faults (as a power cycle would); torque stays off."""
+        with self._lock:
+            self._advance()
+            self._fault_bits = 0
+            if self.model.has("hardware_error_status"):
+                self._set("hardware_error_status", 0)
+            self._set("present_temperature", self.facts.power_on.get("present_temperature", 30))
+            self._load = 0
+            self._advance()
+
+    def __repr__(self) -> str:
+        return f"EmulatedServo(id={self.id}, model={self.model.name!r})"
