@@ -106,6 +106,13 @@ SCHEMA: dict[str, Field] = {
     "ground_spring.damping": Field(
         "float", 20.0, "Ground spring damping (N·s/m), the paper's 20.", check=_non_negative
     ),
+    "ground_spring.friction": Field(
+        "float",
+        0.5,
+        "Coulomb friction coefficient between the ground and the object (0: the paper's frictionless "
+        "ground, on which a touched object slides away).",
+        check=_non_negative,
+    ),
 }
 
 
@@ -141,6 +148,7 @@ class Epsilon:
 class GroundSpring:
     k: float
     damping: float
+    friction: float
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,85 @@
+"""Collision detection and resolution between the hand and the object (the paper's Algorithm 5).
+
+Hand particles test only the object, never each other. A hand particle is in contact when its surface
+gap ``|c_i − c_o| − r_i − r_o`` is below its epsilon (``epsilon.palm`` for the palm, the smaller
+``epsilon.finger`` for the phalanges). Resolution:
+
+- the palm: Algorithm 5's cancellation ``F = −m·v/dt`` (in ``sim.forces``: the arm stops the palm);
+- the phalanges are kinematic: their joints stop at the contact (``sim.fingers``);
+- the object, when it is not held: the paper's cancellation ``F = −m·v/dt`` restricted to the part of its
+  velocity that goes *into* a touching hand sphere (unilateral: a contact pushes, never pulls), applied
+  to the velocity it would have after this step so that gravity cannot push it in either. Contacts are
+  resolved together (one Jacobi pass, summed per object as brax sums contacts per body).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .names import HAND_PARTICLES, OBJECT_INDEX
+
+N_HAND = len(HAND_PARTICLES)
+THUMB = np.array([i for i, n in enumerate(HAND_PARTICLES) if n.startswith("thumb_")])
+OPPOSING = np.array([i for i, n in enumerate(HAND_PARTICLES) if n != "palm" and not n.startswith("thumb_")])
+# Columns 0..2 of the collided array are the palm and the thumb (they back the object), 3..14 the fingers.
+_BACK = slice(0, THUMB.max() + 1)
+_FRONT = slice(OPPOSING.min(), N_HAND)
+assert list(THUMB) == [1, 2] and list(OPPOSING) == list(range(3, N_HAND))
+
+
+def may_reach(model, vel: np.ndarray, gap: np.ndarray) -> np.ndarray:
+    """``(B,)`` bool: the object could reach a hand sphere within two steps (a cheap bound on where
+    :func:`cancel_into_hand` can act: relative speed ≤ |v_object| + max |v_hand sphere|)."""
+    speed = np.sqrt((vel * vel).sum(axis=-1))
+    bound = (speed[:, OBJECT_INDEX] + speed[:, :N_HAND].max(axis=1)) * 2.0 * model.dt
+    return gap.min(axis=1) < bound + model.eps.max(axis=1)
+
+
+def gaps(model, pos: np.ndarray) -> np.ndarray:
+    """Surface gaps ``(B, 15)`` (m) of the hand particles to the object; ``pos``: ``(B, 16, 3)``."""
+    diff = pos[:, :N_HAND] - pos[:, OBJECT_INDEX, None]
+    dist = np.sqrt((diff * diff).sum(axis=-1))
+    return dist - model.radius[:, :N_HAND] - model.radius[:, OBJECT_INDEX, None]
+
+
+def contact_flags(model, gap: np.ndarray) -> np.ndarray:
+    """``(B, 16)`` bool: hand particle within its epsilon; the last column (object): any of them."""
+    hand = gap < model.eps
+    return np.concatenate([hand, hand.any(axis=1, keepdims=True)], axis=1)
+
+
+def held(collided: np.ndarray) -> np.ndarray:
+    """``(B,)`` bool, the force-closure proxy: the palm or the thumb, and at least one opposing finger,
+    touch the object, so it is caught between them."""
+    return collided[:, _BACK].any(axis=1) & collided[:, _FRONT].any(axis=1)
+
+
+def cancel_into_hand(
+    model,
+    pos: np.ndarray,
+    vel: np.ndarray,
+    gap: np.ndarray,
+    obj_force: np.ndarray,
+    palm_vel_next: np.ndarray,
+) -> np.ndarray:
+    """Force ``(B, 3)`` (N) on the object that cancels its velocity into touching hand spheres.
+
+    ``pos``, ``vel``: ``(B, 16, 3)`` this step's positions and velocities; ``gap``: ``(B, 15)``;
+    ``obj_force``: ``(B, 3)`` the object's other forces this step;
+    ``palm_vel_next``: ``(B, 3)`` the palm's velocity after this step (all hand spheres move with it).
+
+    This step's moves are already fixed by explicit Euler (old velocities), so the contact acts on the
+    next move: with ``g'`` the gap after this step's move, ``v'`` the object's velocity after it and
+    ``u = (v' − v_palm') · n_i`` the normal approach speed (n_i from the sphere's centre to the
+    object's), the part of u that would close more than the gap is removed:
+    ``ΔF = −m · min(0, u + max(g', 0)/dt) · n_i / dt``. It only ever pushes the object out.
+    """
+    m = model.mass[:, OBJECT_INDEX, None]
+    dt = model.dt[:, None]
+    normal = pos[:, OBJECT_INDEX, None] - pos[:, :N_HAND]
+    normal = normal / np.maximum(np.sqrt((normal * normal).sum(axis=-1, keepdims=True)), 1e-12)
+    gap_next = gap + ((vel[:, OBJECT_INDEX, None] - vel[:, :N_HAND]) * normal).sum(axis=-1) * dt
+    v_pred = vel[:, OBJECT_INDEX] + obj_force * dt / m
+    rel = ((v_pred - palm_vel_next)[:, None, :] * normal).sum(axis=-1)
+    into = np.minimum(rel + np.maximum(gap_next, 0.0) / dt, 0.0)
+    return -(m / dt) * (into[..., None] * normal).sum(axis=1)
