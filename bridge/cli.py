@@ -1,7 +1,13 @@
 """The ``graspbridge`` command line: a thin layer over library functions.
 
-``main(argv=None) -> int`` so tests can call it. Expected failures (bad input, a missing port, a
-servo fault) print one line ``graspbridge: error: ...`` and return 2; bugs keep their traceback.
+``main(argv=None) -> int`` so tests can call it. Expected failures print one line
+``graspbridge: error: ...`` (no traceback); bugs keep their traceback. Exit codes:
+
+- 0: done; 1: nothing found (``scan``);
+- 2: bad input — a file, an option, a log, a port that is missing or busy, a target refused as unsafe;
+- 3: the hardware failed during a run — a servo stopped answering or reported a fault (the message
+  names the servo ID and its joint; torque is off);
+- 128 + N: stopped by signal N (130 for Ctrl-C, 143 for SIGTERM), torque off.
 """
 
 from __future__ import annotations
@@ -17,9 +23,10 @@ from sim import __version__
 from sim.errors import ConfigError
 
 from . import commands
-from .errors import BridgeError
+from .errors import BridgeError, PortError, SafetyError
 
 EXIT_USAGE = 2
+EXIT_HARDWARE = 3
 
 
 def _command_modules() -> list[ModuleType]:
@@ -56,9 +63,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args._run(args) or 0)
-    except (ConfigError, BridgeError) as err:
+    except (ConfigError, PortError, SafetyError) as err:
         print(error_line(err), file=sys.stderr)
         return EXIT_USAGE
+    except BridgeError as err:
+        print(error_line(err), file=sys.stderr)
+        return EXIT_HARDWARE
     except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM through bridge.guard.StopRequested
         signum = getattr(err, "signum", 2)
         print(f"graspbridge: stopped by signal {signum}", file=sys.stderr)

@@ -1,0 +1,68 @@
+"""``graspbridge drive``: the simulated grasp on the hand's real bus."""
+
+from __future__ import annotations
+
+import argparse
+
+from . import _shared
+
+NAME = "drive"
+HELP = "Simulate a grasp and drive the hand's real servos with it (asks first unless --yes)."
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    _shared.add_hand(p, required=True)
+    _shared.add_port(p)
+    _shared.add_scenario(p)
+    _shared.add_drive_options(p)
+    p.add_argument("--yes", action="store_true", help="do not ask for confirmation before moving")
+
+
+def run(args: argparse.Namespace) -> int:
+    from bridge.sources import SimulationSource
+    from sim.scenario import load_scenario
+
+    hand = _shared.load_hand_with_port(args)
+    scenario = load_scenario(args.scenario, args.overrides)
+    source = SimulationSource(scenario)
+    return drive_source(args, hand, source, scenario=scenario, kind="drive")
+
+
+def drive_source(args: argparse.Namespace, hand, source, *, scenario=None, kind: str) -> int:
+    """Confirm, open the hand's buses, run ``source`` on them with a log, print the summary."""
+    from bridge.drive import DriveConfig, Driver, bus_for
+    from bridge.drivelog import DriveLogWriter
+    from bridge.progress import Progress
+
+    where = ", ".join(f"{b.port} ({b.protocol}, {b.baud} baud)" for b in hand.buses.values())
+    _shared.confirm(f"Move {len(hand.servos)} servos of {hand.name} on {where} with torque on?", args.yes)
+    buses = {name: bus_for(hand, name) for name in hand.buses}
+    log_path = args.log or _shared.default_log_path(kind)
+    config = DriveConfig(rate_hz=args.rate, on_fault=args.on_fault)
+    with DriveLogWriter(
+        log_path, hand.ids, _shared.log_meta(hand, scenario, mode=kind, source=source.description)
+    ) as log:
+        driver = Driver(hand, buses, source, config=config, log=log, progress=Progress(kind))
+        try:
+            result = driver.run()
+        finally:
+            log.close(stopped_by=driver.result.stopped_by)
+        rows = log.rows
+    _shared.print_summary(
+        {
+            "hand": hand.name,
+            "source": source.description,
+            "cycles": result.cycles,
+            "ramp_cycles": result.ramp_cycles,
+            "stopped_by": result.stopped_by,
+            "limit_events": result.limit_events,
+            "read_failures": result.read_failures,
+            "median_cycle_ms": result.median_cycle_ms,
+            "closed_on_load": result.held_joints,
+            "warnings": result.warnings,
+            "log": str(log_path),
+            "log_rows": rows,
+        },
+        args.json,
+    )
+    return 0

@@ -1,0 +1,103 @@
+"""``graspbridge dry-run``: the main job — a simulated grasp driving a hand file's servos on mock buses."""
+
+from __future__ import annotations
+
+import argparse
+
+from . import _shared
+
+NAME = "dry-run"
+HELP = "Simulate a grasp and drive the hand file's servos on simulated (mock) buses; log and summarise."
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    _shared.add_hand(p, required=False, default="mock25")
+    _shared.add_scenario(p)
+    _shared.add_drive_options(p)
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="pace the loop in real time (default: virtual time, as fast as it runs)",
+    )
+    p.add_argument(
+        "--contact-margin",
+        metavar="M",
+        type=float,
+        default=0.0,
+        help="grow the object the mock servos feel by M metres (exercises contact by load)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from bridge.buses.mock import ManualClock
+    from bridge.drive import DriveConfig, Driver, bus_for
+    from bridge.drivelog import DriveLogWriter
+    from bridge.handfile import load_hand
+    from bridge.jointmap import JointMap
+    from bridge.obstacle import SimObstacle
+    from bridge.progress import Progress
+    from bridge.sources import SimulationSource
+    from sim.scenario import load_scenario
+
+    hand = load_hand(args.hand).with_mock_buses()
+    scenario = load_scenario(args.scenario, args.overrides)
+    source = SimulationSource(scenario)
+    obstacle = SimObstacle(JointMap(hand), source, margin=args.contact_margin)
+    if args.realtime:
+        import time
+
+        clock, sleep = time.monotonic, time.sleep
+    else:
+        virtual = ManualClock()
+        clock, sleep = virtual, virtual.advance
+    buses = {name: bus_for(hand, name, clock=clock, obstacle=obstacle) for name in hand.buses}
+    log_path = args.log or _shared.default_log_path("dry-run")
+    config = DriveConfig(rate_hz=args.rate, on_fault=args.on_fault)
+    with DriveLogWriter(log_path, hand.ids, _shared.log_meta(hand, scenario, mode="dry-run")) as log:
+        driver = Driver(
+            hand,
+            buses,
+            source,
+            config=config,
+            log=log,
+            progress=Progress("dry-run"),
+            clock=clock,
+            sleep=sleep,
+        )
+        result = driver.run()
+        rows = log.rows
+    summary = {
+        "hand": hand.name,
+        "scenario": scenario.name,
+        "servos": len(hand.servos),
+        "cycles": result.cycles,
+        "ramp_cycles": result.ramp_cycles,
+        "stopped_by": result.stopped_by,
+        "final_phase": _phase(source),
+        "limit_events": result.limit_events,
+        "read_failures": result.read_failures,
+        "closed_on_load": result.held_joints,
+        "log": str(log_path),
+        "log_rows": rows,
+    }
+    summary.update(_grasp(source))
+    _shared.print_summary(summary, args.json)
+    return 0
+
+
+def _phase(source) -> str:
+    from sim.names import PHASES
+
+    return PHASES[int(source.state.phase[0])]
+
+
+def _grasp(source) -> dict:
+    """What the simulation says about the grasp at the end (object height, contacts)."""
+    from sim.names import HAND_PARTICLES, OBJECT_INDEX
+
+    s = source.state
+    contacts = [n for n, c in zip(HAND_PARTICLES, s.collided[0, : len(HAND_PARTICLES)], strict=True) if c]
+    return {
+        "object_rise_m": float(s.pos[0, OBJECT_INDEX, 1] - source.model.object_start[0, 1]),
+        "hand_contacts": contacts,
+    }

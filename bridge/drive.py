@@ -1,0 +1,396 @@
+"""The drive loop: targets -> the one safety gate -> the bus -> read back -> log, at a fixed rate.
+
+    for each cycle (every 1/rate s):
+        target q (25,)   <- the source (live simulation, or a log being replayed)
+        hold on contact  <- a finger whose servo load passed its threshold stops closing
+        goals            <- JointMap.limit(q, previous goals, dt)   (joint, servo and speed limits)
+        bus.write_goals  <- one sync write per bus (the bus refuses anything out of range)
+        positions, loads <- one sync read each per bus (per-servo fallback where there is none)
+        log row          <- commanded q, goals, fresh read-backs (failed reads logged as not ok)
+
+Start-up: open every bus (a missing or busy port is one error, nothing sent), ping every servo and
+check its model, read the present pose (every servo must answer), write it as the goal, turn torque
+on, then move slowly from it to the first target (``JointMap.start_ramp``) — so enabling torque never
+makes a servo jump — and only then follow the trajectory.
+
+Closing on contact: during the trajectory a finger stops closing when the simulation's phalanx
+touches the object (the simulation stops the joint) or when the servo's measured load passes its
+``load_threshold`` (the physical form of the paper's "rotate until collided"): from then on the
+servo's flexion joints may open but not close further than where they were.
+
+Stops: a servo that gives no fresh position for ``stale_limit_s``, a hardware fault (overload,
+overheating, ...; ``on_fault="stop"``, or ``"warn"`` to log it and go on), a bus error, Ctrl-C or
+SIGTERM. Every one of them ends with torque off on every servo that still answers (``TorqueGuard``),
+a last log row naming what happened, and a ``DriveFaultError`` naming the servo ID and its joint.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sim.names import JOINT_INDEX
+
+from .buses.base import Bus, Reading
+from .drivelog import CycleRecord, DriveLogWriter
+from .errors import BridgeError, BusError, PortError, SafetyError
+from .guard import StopRequested, TorqueGuard
+from .handfile import Hand
+from .jointmap import JointMap
+from .progress import Progress
+from .sources import Target, TargetSource
+
+
+class DriveFaultError(BusError):
+    """The drive stopped because of the hardware (a servo stopped answering, reported a fault, a bus
+    failed). Names the servo ID and its joint(s)."""
+
+
+@dataclass
+class DriveConfig:
+    """How the loop runs. ``rate_hz=None`` uses the source's own rate (the simulation's 100 Hz)."""
+
+    rate_hz: float | None = None
+    realtime: bool = True  # sleep to hold the rate; False runs as fast as the bus answers
+    stale_limit_s: float = 0.1  # a servo without a fresh position this long stops the run
+    on_fault: str = "stop"  # "stop" or "warn"
+    read_loads: bool = True
+    ramp_speed_fraction: float = 0.25
+    check_models: bool = True
+
+
+@dataclass
+class DriveResult:
+    cycles: int = 0
+    ramp_cycles: int = 0
+    stopped_by: str = "end"  # "end", "fault", "signal", "error"
+    limit_events: int = 0
+    read_failures: int = 0
+    held_joints: dict[str, float] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    torque_off_failures: list[str] = field(default_factory=list)
+    cycle_ms: list[float] = field(default_factory=list)
+
+    @property
+    def median_cycle_ms(self) -> float:
+        return float(np.median(self.cycle_ms)) if self.cycle_ms else 0.0
+
+
+FLEXION_SUFFIXES = ("_proximal_x", "_intermediate_x", "_distal_x")
+
+
+class Driver:
+    """Runs one trajectory on a hand. ``buses``: {bus name: Bus (not yet opened)}.
+
+    ``clock``/``sleep`` are injectable so a dry-run on mock buses can run in virtual time.
+    """
+
+    def __init__(
+        self,
+        hand: Hand,
+        buses: Mapping[str, Bus],
+        source: TargetSource,
+        *,
+        config: DriveConfig | None = None,
+        log: DriveLogWriter | None = None,
+        progress: Progress | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+    ):
+        self.hand = hand
+        self.jointmap = JointMap(hand)
+        self.buses = dict(buses)
+        self.source = source
+        self.config = config or DriveConfig()
+        self.dt = 1.0 / self.config.rate_hz if self.config.rate_hz else source.dt
+        self.log = log
+        self.progress = progress
+        self.clock = clock
+        self.sleep = sleep
+        self.result = DriveResult()
+        self._ids_on = {name: [s.id for s in hand.servos_on(name)] for name in self.buses}
+        self._goals: dict[int, int] = {}
+        self._last_fresh: dict[int, float] = {}
+        self._hold: dict[str, float] = {}  # flexion joint -> angle it may not close past
+        self._warned: set[tuple[int, str]] = set()
+        self._t0 = 0.0
+
+    # ------------------------------------------------------------------ naming
+    def joints_of(self, servo_id: int) -> str:
+        return "+".join(self.hand.servo(servo_id).joints)
+
+    def _fault(self, message: str, servo_id: int | None) -> DriveFaultError:
+        joint = self.joints_of(servo_id) if servo_id is not None else None
+        who = f"{self.hand.servo(servo_id).describe()}: " if servo_id is not None else ""
+        return DriveFaultError(who + message, servo_id=servo_id, joint=joint)
+
+    # ------------------------------------------------------------------ bus helpers
+    def _write(self, goals: Mapping[int, int]) -> None:
+        for name, bus in self.buses.items():
+            bus.write_goals({sid: goals[sid] for sid in self._ids_on[name]})
+        self._goals = dict(goals)
+
+    def _read(self) -> tuple[dict[int, Reading], dict[int, Reading]]:
+        positions: dict[int, Reading] = {}
+        loads: dict[int, Reading] = {}
+        for name, bus in self.buses.items():
+            ids = self._ids_on[name]
+            positions.update(bus.read_positions(ids))
+            if self.config.read_loads:
+                loads.update(bus.read_loads(ids))
+        return positions, loads
+
+    def _check_health(
+        self, positions: Mapping[int, Reading], loads: Mapping[int, Reading], now: float
+    ) -> str:
+        """Stale servos and hardware faults: raise DriveFaultError to stop, or return a warning event."""
+        events = []
+        for sid, r in positions.items():
+            if r.ok:
+                self._last_fresh[sid] = now
+            elif now - self._last_fresh.get(sid, now) >= self.config.stale_limit_s - 1e-9:
+                raise self._fault(
+                    f"stopped answering: no fresh position for {now - self._last_fresh[sid]:.3f} s "
+                    f"(last error: {r.error})",
+                    sid,
+                )
+        for sid in positions:
+            fault = positions[sid].fault or (loads.get(sid).fault if loads.get(sid) else None)
+            if not fault:
+                continue
+            if self.config.on_fault == "stop":
+                raise self._fault(f"reports a hardware fault: {fault}", sid)
+            if (sid, fault) not in self._warned:
+                self._warned.add((sid, fault))
+                msg = f"{self.hand.servo(sid).describe()}: hardware fault {fault} (continuing: on_fault=warn)"
+                self.result.warnings.append(msg)
+                events.append(msg)
+        return "; ".join(events)
+
+    def _contact_holds(self, loads: Mapping[int, Reading], q: np.ndarray) -> str:
+        """Freeze the flexion joints of servos whose load passed their threshold."""
+        events = []
+        for s in self.hand.servos:
+            r = loads.get(s.id)
+            if s.load_threshold is None or r is None or not r.ok or r.value is None:
+                continue
+            if abs(r.value) < s.load_threshold:
+                continue
+            for j in s.joints:
+                if j.endswith(FLEXION_SUFFIXES) and j not in self._hold:
+                    self._hold[j] = float(q[JOINT_INDEX[j]])
+                    events.append(
+                        f"contact: {s.describe()} load {r.value} >= {s.load_threshold:g}, "
+                        f"{j} holds at {self._hold[j]:.4f} rad"
+                    )
+        return "; ".join(events)
+
+    def _apply_holds(self, q: np.ndarray) -> np.ndarray:
+        if not self._hold:
+            return q
+        q = q.copy()
+        for j, limit in self._hold.items():
+            i = JOINT_INDEX[j]
+            if np.isfinite(q[i]):
+                q[i] = min(q[i], limit)
+        return q
+
+    # ------------------------------------------------------------------ the run
+    def _log(
+        self,
+        t: float,
+        phase: str,
+        q: np.ndarray,
+        positions,
+        loads,
+        cycle_ms: float,
+        late_ms: float,
+        event: str,
+    ) -> None:
+        if self.log is None:
+            return
+        self.log.write(
+            CycleRecord(
+                t=t,
+                phase=phase,
+                q=q,
+                goals=self._goals,
+                positions={sid: r.value if r.ok else None for sid, r in positions.items()},
+                loads={sid: r.value if r.ok else None for sid, r in loads.items()},
+                cycle_ms=cycle_ms,
+                late_ms=late_ms,
+                event=event,
+            )
+        )
+
+    def _start(self) -> None:
+        for bus in self.buses.values():
+            bus.open()
+        if self.config.check_models:
+            for name, bus in self.buses.items():
+                for sid in self._ids_on[name]:
+                    number = bus.ping(sid)
+                    expected = self.hand.servo(sid).model
+                    if number is None:
+                        raise self._fault(f"does not answer a ping on {bus.port}", sid)
+                    if number != expected.model_number:
+                        raise self._fault(
+                            f"answers as model number {number}, but the hand file says {expected.name} "
+                            f"({expected.model_number})",
+                            sid,
+                        )
+
+    def _present_pose(self) -> dict[int, int]:
+        positions, _ = self._read_positions_only()
+        missing = [sid for sid, r in positions.items() if not r.ok]
+        if missing:
+            raise self._fault(f"no present position at start-up ({positions[missing[0]].error})", missing[0])
+        return {sid: int(r.value) for sid, r in positions.items()}  # type: ignore[arg-type]
+
+    def _read_positions_only(self) -> tuple[dict[int, Reading], dict[int, Reading]]:
+        positions: dict[int, Reading] = {}
+        for name, bus in self.buses.items():
+            positions.update(bus.read_positions(self._ids_on[name]))
+        return positions, {}
+
+    def _wait(self, k: int) -> float:
+        """Sleep until cycle k's slot; returns how late (ms) the cycle starts."""
+        slot = self._t0 + k * self.dt
+        now = self.clock()
+        if self.config.realtime and now < slot:
+            self.sleep(slot - now)
+            now = self.clock()
+        return max(0.0, (now - slot) * 1000.0) if self.config.realtime else 0.0
+
+    def run(self) -> DriveResult:
+        """Run to the end of the source, or until a stop. Raises DriveFaultError (hardware), SafetyError,
+        PortError or StopRequested after torque is off and the log has its last row."""
+        guard = TorqueGuard(list(self.buses.values()))
+        result = self.result
+        event = ""
+        try:
+            with guard:
+                try:
+                    self._start()
+                    self._run_cycles()
+                except StopRequested as err:
+                    result.stopped_by = "signal"
+                    event = f"stopped by {err}"
+                    raise
+                except DriveFaultError as err:
+                    result.stopped_by = "fault"
+                    event = f"fault: {err}"
+                    raise
+                except PortError as err:
+                    result.stopped_by = "error"
+                    event = f"error: {err}"
+                    raise
+                except BusError as err:  # a servo or the bus failed: name the servo and its joint
+                    result.stopped_by = "fault"
+                    sid = err.servo_id if err.servo_id in self.hand.ids else None
+                    fault = self._fault(str(err), sid)
+                    event = f"fault: {fault}"
+                    raise fault from err
+                except BridgeError as err:
+                    result.stopped_by = "error"
+                    event = f"error: {err}"
+                    raise
+        finally:
+            result.torque_off_failures = [str(f) for f in guard.failures]
+            if event and self.log is not None:
+                self._log(
+                    self.clock() - self._t0,
+                    "stop",
+                    np.full(len(JOINT_INDEX), np.nan),
+                    {},
+                    {},
+                    0.0,
+                    0.0,
+                    event
+                    + (
+                        "; torque off"
+                        if not guard.failures
+                        else f"; torque off FAILED on {len(guard.failures)} servo(s)"
+                    ),
+                )
+            for bus in self.buses.values():
+                bus.close()
+            if self.progress is not None:
+                self.progress.done()
+        return result
+
+    def _run_cycles(self) -> None:
+        cfg, jm, result = self.config, self.jointmap, self.result
+        first = self.source.next()
+        if first is None:
+            return
+        present = self._present_pose()
+        first_goal = jm.clamp(first.q, hold=present).goals
+        ramp = jm.start_ramp(present, first_goal, self.dt, speed_fraction=cfg.ramp_speed_fraction)
+        self._t0 = self.clock()
+        self._write(ramp[0])
+        for name, bus in self.buses.items():
+            bus.set_torque(self._ids_on[name], True)
+        total = len(ramp) - 1 + (self.source.total or 0)
+        k = 0
+        for goals in ramp[1:]:
+            k += 1
+            late = self._wait(k)
+            c0 = self.clock()
+            self._write(goals)
+            positions, loads = self._read()
+            cycle_ms = (self.clock() - c0) * 1000.0
+            event = self._check_health(positions, loads, self.clock())
+            self._log(self.clock() - self._t0, "ramp", first.q, positions, loads, cycle_ms, late, event)
+            result.ramp_cycles += 1
+            if self.progress:
+                self.progress.update(k, total, "ramp", self.dt)
+        target: Target | None = first
+        while target is not None:
+            k += 1
+            late = self._wait(k)
+            c0 = self.clock()
+            q = self._apply_holds(target.q)
+            limited = jm.limit(q, self._goals, self.dt)
+            result.limit_events += len(limited.events)
+            self._write(limited.goals)
+            positions, loads = self._read()
+            cycle_ms = (self.clock() - c0) * 1000.0
+            result.cycle_ms.append(cycle_ms)
+            events = [str(e) for e in limited.events if e.kind != "speed"]
+            events.append(self._check_health(positions, loads, self.clock()))
+            if target.phase in ("close", "lift", "carry"):
+                events.append(self._contact_holds(loads, q))
+            result.read_failures += sum(1 for r in positions.values() if not r.ok)
+            self._log(
+                self.clock() - self._t0,
+                target.phase,
+                q,
+                positions,
+                loads,
+                cycle_ms,
+                late,
+                "; ".join(e for e in events if e),
+            )
+            result.cycles += 1
+            if self.progress:
+                self.progress.update(k, total, target.phase, self.dt)
+            target = self.source.next()
+        result.held_joints = dict(self._hold)
+
+
+def bus_for(hand: Hand, name: str, *, retries: int = 2, **kw) -> Bus:
+    """A bus (not opened) for one of the hand's buses, with each servo's calibrated range as the
+    bus's last-line safe range."""
+    from .buses.registry import create_bus
+
+    spec = hand.buses[name]
+    servos = {s.id: s.model for s in hand.servos_on(name)}
+    safe = {s.id: (s.calibration.min, s.calibration.max) for s in hand.servos_on(name)}
+    return create_bus(spec.protocol, spec.port, spec.baud, servos, retries=retries, safe_ranges=safe, **kw)
+
+
+__all__ = ["DriveConfig", "DriveFaultError", "DriveResult", "Driver", "SafetyError", "bus_for"]

@@ -1,0 +1,113 @@
+"""Where joint targets come from: the live simulation, or a log being replayed.
+
+A source hands the drive loop one ``Target`` per cycle (``next()``) until it returns None. Sources are
+sampled at the drive loop's rate; ``dt`` is their natural period.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.names import JOINTS, PHASES
+
+from .drivelog import Targets
+
+
+@dataclass(frozen=True)
+class Target:
+    """What to command this cycle: ``q`` (25,) rad (m for palm_t*; NaN = no target for that joint)."""
+
+    t: float
+    phase: str
+    q: np.ndarray
+
+
+class TargetSource(ABC):
+    """A stream of targets at ``dt`` seconds per cycle; ``total`` cycles if known."""
+
+    dt: float
+    total: int | None
+    description: str
+
+    @abstractmethod
+    def next(self) -> Target | None:
+        """The next target, or None when the trajectory is over."""
+
+
+class SimulationSource(TargetSource):
+    """Steps the simulation live, one step per cycle, and commands its joint angles.
+
+    ``state`` is the simulation's current state (the dry-run's mock obstacle reads the object from it).
+    """
+
+    def __init__(self, scenario):
+        from sim.model import build_model
+        from sim.state import initial_state
+        from sim.step import step
+
+        self.scenario = scenario
+        self.model = build_model([scenario])
+        self.state = initial_state(self.model)
+        self._step = step
+        self.dt = float(scenario.dt)
+        self.total = int(scenario.steps)
+        self.description = f"simulation of scenario {scenario.name}"
+        self._k = 0
+
+    def next(self) -> Target | None:
+        if self._k >= self.total:
+            return None
+        if self._k > 0:
+            self.state = self._step(self.model, self.state)
+        self._k += 1
+        s = self.state
+        return Target(float(s.t[0]), PHASES[int(s.phase[0])], np.array(s.q[0], dtype=float))
+
+
+class ReplaySource(TargetSource):
+    """Plays a log's joint targets (``bridge.drivelog.read_targets``) at ``speed`` × real time,
+    interpolating linearly between rows, sampled every ``dt`` seconds."""
+
+    def __init__(self, targets: Targets, dt: float, speed: float = 1.0):
+        if not speed > 0:
+            raise ValueError(f"speed must be > 0, got {speed}")
+        self.targets = targets
+        self.dt = float(dt)
+        self.speed = float(speed)
+        duration = float(targets.t[-1]) if len(targets.t) else 0.0
+        self.total = int(np.floor(duration / (self.dt * self.speed) + 1e-9)) + 1
+        self.description = f"replay of {targets.path} at {speed:g}x"
+        self._k = 0
+
+    def next(self) -> Target | None:
+        if self._k >= self.total:
+            return None
+        tau = self._k * self.dt * self.speed
+        self._k += 1
+        t, q = self.targets.t, self.targets.q
+        i = int(np.searchsorted(t, tau, side="right"))
+        if i <= 0:
+            qi, phase = q[0], self.targets.phases[0]
+        elif i >= len(t):
+            qi, phase = q[-1], self.targets.phases[-1]
+        else:
+            span = t[i] - t[i - 1]
+            w = 0.0 if span <= 0 else (tau - t[i - 1]) / span
+            qi = q[i - 1] + w * (q[i] - q[i - 1])
+            phase = self.targets.phases[i - 1]
+        return Target(tau, phase or "replay", np.array(qi, dtype=float))
+
+
+def hold_source(q: np.ndarray, cycles: int, dt: float) -> TargetSource:
+    """A source that commands one pose for ``cycles`` cycles (tests, torque checks)."""
+    targets = Targets(
+        path="<hold>",
+        t=np.array([0.0, cycles * dt]),
+        q=np.vstack([q, q]),  # type: ignore[arg-type]
+        phases=["hold", "hold"],
+        joints_present=list(JOINTS),
+    )
+    return ReplaySource(targets, dt)
