@@ -45,6 +45,9 @@ def port_error(port: str, err: BaseException) -> PortError:
     return perr
 
 
+_READ_CHUNK = 4096
+
+
 class UrlPort:
     """Mixin for an SDK ``PortHandler``: put it first in the bases (``class P(UrlPort, PortHandler)``).
 
@@ -55,6 +58,7 @@ class UrlPort:
     fixed_timeout_ms: float | None = None
     bytes_written: int = 0
     bytes_read: int = 0
+    _rx: bytes = b""  # received, not yet handed to the SDK
 
     def setupPort(self, cflag_baud):  # noqa: N802 - SDK method name
         import serial
@@ -69,6 +73,7 @@ class UrlPort:
             exclusive=True,
         )
         self.is_open = True
+        self._rx = b""
         self.ser.reset_input_buffer()
         self.tx_time_per_byte = (1000.0 / self.baudrate) * 10.0
         return True
@@ -79,17 +84,20 @@ class UrlPort:
         self.is_open = False
 
     def clearPort(self):  # noqa: N802 - called before every transmit: drop stale input
+        self._rx = b""
         self.ser.reset_input_buffer()
 
     def drain(self) -> int:
         """Discard everything waiting in the receive buffer; returns how many bytes were read."""
         if self.ser is None:
             return 0
+        junk = len(self._rx)
+        self._rx = b""
         self.ser.reset_input_buffer()
         waiting = self.ser.in_waiting
-        junk = self.ser.read(waiting) if waiting else b""
+        junk += len(self.ser.read(waiting)) if waiting else 0
         self.is_using = False
-        return len(junk)
+        return junk
 
     def writePort(self, packet):  # noqa: N802
         n = self.ser.write(bytes(packet))
@@ -97,8 +105,14 @@ class UrlPort:
         return n
 
     def readPort(self, length):  # noqa: N802
-        data = self.ser.read(length)
-        self.bytes_read += len(data)
+        # The SDKs ask for a few bytes at a time (header, then the rest) and poll; reading whatever
+        # has arrived into a small buffer saves most of those system calls. The SDK still gets at
+        # most ``length`` bytes per call, so its framing is unchanged.
+        if len(self._rx) < length:
+            chunk = self.ser.read(max(length - len(self._rx), _READ_CHUNK))
+            self.bytes_read += len(chunk)
+            self._rx += chunk
+        data, self._rx = self._rx[:length], self._rx[length:]
         return data
 
     def setPacketTimeout(self, packet_length):  # noqa: N802

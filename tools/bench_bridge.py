@@ -1,0 +1,191 @@
+#!/usr/bin/env python3
+"""Benchmark one bus cycle (sync write of N goals + read of N present positions) per protocol.
+
+    tools/bench_bridge.py [--protocol P] [--servos N] [--cycles K] [--port PORT] [--json]
+
+For each protocol (default: all four) it prints the median time per cycle and the bytes on the wire
+per cycle next to the protocol's minimum for that transaction (protocols.md §5; sync write + sync
+read, or + one READ per servo on Dynamixel 1.0). Without --port it starts the emulator on a pty, in
+a child process so it does not share the GIL with the bus being measured (--in-process: in a
+thread). With --port it runs against any port that answers as servos 1..N (a real bus or an
+emulator started elsewhere); --port needs exactly one --protocol. --json prints one JSON object.
+
+Targets: bytes equal to the minimum; under 1 ms per cycle over a pty (no wire timing).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from bridge.buses.registry import create_bus
+from bridge.errors import BridgeError
+from bridge.servo_models import get_model
+from bridge.wire.sizes import cycle_bytes
+
+PROTOCOLS = ("dynamixel2", "dynamixel1", "feetech-sts", "feetech-scs")
+DEFAULT_MODEL = {
+    "dynamixel2": "xl330-m288",
+    "dynamixel1": "ax-12a",
+    "feetech-sts": "sts3215",
+    "feetech-scs": "scs0009",
+}
+
+_CHILD = """
+import sys
+from bridge.emulator import Emulator, EmulatedServoSpec
+specs = [EmulatedServoSpec(i, {model!r}) for i in range(1, {n} + 1)]
+with Emulator(specs, {protocol!r}, wire_timing={wire_timing!r}) as emu:
+    print(emu.port, flush=True)
+    sys.stdin.read()
+"""
+
+
+@contextlib.contextmanager
+def emulated_port(
+    protocol: str, n: int, model: str, *, in_process: bool = False, wire_timing: bool = False
+) -> Iterator[str]:
+    """An emulator answering as servos 1..n of ``model``; yields its pty path.
+
+    ``wire_timing`` is passed to the emulator (bytes and return delays take their wire time).
+    """
+    if in_process:
+        from bridge.emulator import EmulatedServoSpec, Emulator
+
+        specs = [EmulatedServoSpec(i, model) for i in range(1, n + 1)]
+        with Emulator(specs, protocol, wire_timing=wire_timing) as emu:
+            yield emu.port
+        return
+    code = _CHILD.format(model=model, n=n, protocol=protocol, wire_timing=wire_timing)
+    root = str(Path(__file__).resolve().parent.parent)
+    child = subprocess.Popen(
+        [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=root
+    )
+    try:
+        port = child.stdout.readline().strip()
+        if not port:
+            raise BridgeError(f"the emulator for {protocol} did not start (exit code {child.wait()})")
+        yield port
+    finally:
+        child.stdin.close()
+        try:
+            child.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+
+
+def bench(
+    protocol: str, port: str, n: int, cycles: int, *, baud: int = 1_000_000, model: str | None = None
+) -> dict:
+    """Run ``cycles`` cycles on servos 1..n and measure them.
+
+    Returns {"protocol", "servos", "cycles", "median_ms", "p90_ms", "bytes_per_cycle",
+    "min_bytes_per_cycle", "bytes_ok", "failed_reads", "port"}.
+    """
+    model = model or DEFAULT_MODEL[protocol]
+    lo, hi = get_model(model).tick_range
+    goals_a = {i: lo + (hi - lo) // 3 for i in range(1, n + 1)}
+    goals_b = {i: lo + 2 * (hi - lo) // 3 for i in range(1, n + 1)}
+    times = []
+    failed = 0
+    with create_bus(protocol, port, baud, dict.fromkeys(range(1, n + 1), model)) as bus:
+        for warm in range(3):  # first packets: port setup, caches
+            bus.write_goals(goals_a if warm % 2 else goals_b)
+            bus.read_positions()
+        bus.reset_stats()
+        for k in range(cycles):
+            t0 = time.perf_counter()
+            bus.write_goals(goals_a if k % 2 else goals_b)
+            readings = bus.read_positions()
+            times.append(time.perf_counter() - t0)
+            failed += sum(not r.ok for r in readings.values())
+        moved = bus.stats.bytes_written + bus.stats.bytes_read
+        retries = bus.stats.retries
+    minimum = cycle_bytes(protocol, n)
+    per_cycle = moved / cycles
+    return {
+        "protocol": protocol,
+        "port": port,
+        "servos": n,
+        "model": model,
+        "cycles": cycles,
+        "median_ms": 1000 * statistics.median(times),
+        "p90_ms": 1000 * sorted(times)[int(0.9 * (len(times) - 1))],
+        "bytes_per_cycle": per_cycle,
+        "min_bytes_per_cycle": minimum,
+        "bytes_ok": per_cycle == minimum,
+        "failed_reads": failed,
+        "retries": retries,
+    }
+
+
+def _table(results: list[dict]) -> str:
+    head = (
+        f"{'protocol':<12} {'N':>3} {'cycles':>6} {'median ms':>9} {'p90 ms':>7} "
+        f"{'bytes/cycle':>11} {'minimum':>7}"
+    )
+    lines = [head, "-" * len(head)]
+    for r in results:
+        mark = "" if r["bytes_ok"] else "  <- not the minimum"
+        if r["failed_reads"]:
+            mark += f"  ({r['failed_reads']} failed reads)"
+        lines.append(
+            f"{r['protocol']:<12} {r['servos']:>3} {r['cycles']:>6} {r['median_ms']:>9.3f} "
+            f"{r['p90_ms']:>7.3f} {r['bytes_per_cycle']:>11.1f} {r['min_bytes_per_cycle']:>7}{mark}"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[1], formatter_class=argparse.RawTextHelpFormatter
+    )
+    parser.add_argument(
+        "--protocol", action="append", choices=PROTOCOLS, help="repeatable; default: all four"
+    )
+    parser.add_argument("--servos", type=int, default=25, help="N: servos 1..N (default 25)")
+    parser.add_argument("--cycles", type=int, default=500, help="cycles to time (default 500)")
+    parser.add_argument("--port", help="a port that answers as servos 1..N (default: start the emulator)")
+    parser.add_argument("--baud", type=int, default=1_000_000)
+    parser.add_argument("--model", help="servo model (default: the protocol's usual one)")
+    parser.add_argument("--in-process", action="store_true", help="run the emulator in a thread")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args(argv)
+    protocols = args.protocol or list(PROTOCOLS)
+    if args.port and len(protocols) != 1:
+        parser.error("--port speaks one protocol: give exactly one --protocol")
+    if args.servos < 1 or args.cycles < 1:
+        parser.error("--servos and --cycles must be at least 1")
+    results = []
+    try:
+        for protocol in protocols:
+            model = args.model or DEFAULT_MODEL[protocol]
+            if args.port:
+                results.append(
+                    bench(protocol, args.port, args.servos, args.cycles, baud=args.baud, model=model)
+                )
+                continue
+            with emulated_port(protocol, args.servos, model, in_process=args.in_process) as port:
+                results.append(bench(protocol, port, args.servos, args.cycles, baud=args.baud, model=model))
+    except BridgeError as err:
+        print(f"bench_bridge: {err}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps({"servos": args.servos, "cycles": args.cycles, "results": results}))
+    else:
+        print(_table(results))
+    return 0 if all(r["bytes_ok"] and not r["failed_reads"] for r in results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
