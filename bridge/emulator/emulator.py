@@ -236,6 +236,11 @@ class Emulator:
     # --- inspection and test hooks ------------------------------------------------------------------
 
     @property
+    def client_baud(self) -> int:
+        """The baud the client set on the pty (``self.baud`` before anyone set one or after a vanish)."""
+        return baud_of(self._slave, self.baud) if self._slave >= 0 else self.baud
+
+    @property
     def ids(self) -> list[int]:
         return list(self._servos)
 

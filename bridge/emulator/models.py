@@ -131,6 +131,7 @@ class FirmwareRules:
     ``srl_replies``: status return level -> the instruction kinds answered ("ping" is always answered).
     ``broadcast_ping``: every servo answers a PING to 0xFE, in ID order.
     ``memory_size``: bytes of control table (reads beyond are an error).
+    ``torque_values``: the values Torque Enable accepts (others: Data Range error); empty: any.
     """
 
     name: str
@@ -144,6 +145,7 @@ class FirmwareRules:
     sync_read: bool
     bulk_read: bool
     memory_size: int
+    torque_values: frozenset = frozenset({0, 1})
 
 
 _ALL = frozenset({"read", "write"})
@@ -187,6 +189,7 @@ RULES: MappingProxyType = MappingProxyType(
             sync_read=True,
             bulk_read=False,
             memory_size=86,
+            torque_values=frozenset(),  # 128 = "calibrate the middle" on STS; stored, torque stays off
         ),
         "feetech-scs": FirmwareRules(
             name="feetech-scs",
@@ -200,6 +203,7 @@ RULES: MappingProxyType = MappingProxyType(
             sync_read=True,
             bulk_read=False,
             memory_size=86,
+            torque_values=frozenset(),  # 128 = "calibrate the middle" on STS; stored, torque stays off
         ),
     }
 )

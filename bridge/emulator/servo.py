@@ -14,9 +14,10 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
 from enum import Enum
+from typing import NamedTuple
 
 from ..servo_models import Register, ServoModel, decode_value, encode_value, get_model
 from .models import MOTION, FirmwareRules, MotionFacts
@@ -25,6 +26,7 @@ from .spec import EmulatedServoSpec
 # Fault kinds -> (Protocol 2.0 Hardware Error Status bit, Protocol 1.0 / Feetech status error bit).
 FAULT_BITS = {"voltage": (0x01, 0x01), "overheat": (0x04, 0x04), "overload": (0x20, 0x20)}
 OVERHEAT_TEMPERATURE = 85  # °C reported after an overheat fault
+HISTORY = 100_000  # writes and goals remembered per servo (the oldest are forgotten)
 
 
 class WriteResult(Enum):
@@ -38,8 +40,7 @@ class WriteResult(Enum):
     LIMIT = "limit"  # a goal outside the Min/Max Position Limit registers
 
 
-@dataclass(frozen=True)
-class WriteRecord:
+class WriteRecord(NamedTuple):
     """A write the servo received (accepted or not): monotonic time (s), address, raw bytes."""
 
     time: float
@@ -49,8 +50,7 @@ class WriteRecord:
     result: WriteResult
 
 
-@dataclass(frozen=True)
-class GoalWrite:
+class GoalWrite(NamedTuple):
     """A goal position the servo received: value (ticks, host sign), whether the firmware took it,
     and whether it lay inside the spec's safe limits."""
 
@@ -70,6 +70,7 @@ class EmulatedServo:
         rules: FirmwareRules,
         lock: threading.RLock | None = None,
         clock: Callable[[], float] = time.monotonic,
+        history: int = HISTORY,
     ):
         self.spec = spec
         self.id = spec.id
@@ -79,6 +80,10 @@ class EmulatedServo:
         self._lock = lock or threading.RLock()
         self._clock = clock
         regs = self.model.registers
+        self._regs: dict[str, Register] = dict(regs)
+        self._order = self.model.byte_order
+        self._torque_address = regs["torque_enable"].address
+        self._shown: tuple | None = None  # what the present-value registers show (skip rewriting them)
         size = max(rules.memory_size, max(r.address + r.size for r in regs.values()))
         self._mem = bytearray(size)
         self._owner: list[str | None] = [None] * size
@@ -95,27 +100,33 @@ class EmulatedServo:
         self._fault_bits = 0  # P1/Feetech status error bits latched by a fault
         self.dead = False
         self.pending_write: tuple[int, bytes] | None = None  # REG_WRITE waiting for ACTION
-        self.writes: list[WriteRecord] = []
-        self.goal_writes: list[GoalWrite] = []
+        # the last ``history`` writes and goals (a long drive would otherwise fill memory); every
+        # violation is kept, and counted
+        self.writes: deque[WriteRecord] = deque(maxlen=history)
+        self.goal_writes: deque[GoalWrite] = deque(maxlen=history)
+        self._violations: list[GoalWrite] = []
         self.counters: dict[str, int] = dict.fromkeys(
-            ("pings", "reads", "writes", "refused", "replies", "dropped", "corrupted", "late"), 0
+            ("pings", "reads", "writes", "refused", "violations", "replies", "dropped", "corrupted", "late"),
+            0,
         )
         self._power_on()
 
     # --- registers ---------------------------------------------------------------------------------
 
     def _reg(self, name: str) -> Register:
-        return self.model.reg(name)
+        reg = self._regs.get(name)
+        return reg if reg is not None else self.model.reg(name)  # the model's KeyError names it
 
     def _get(self, name: str) -> int:
         reg = self._reg(name)
-        raw = int.from_bytes(self._mem[reg.address : reg.address + reg.size], self.model.byte_order)
-        return decode_value(reg, raw)
+        raw = int.from_bytes(self._mem[reg.address : reg.address + reg.size], self._order)
+        return raw if reg.sign_bit is None else decode_value(reg, raw)
 
     def _set(self, name: str, value: int) -> None:
         reg = self._reg(name)
         raw = encode_value(reg, int(value))
-        self._mem[reg.address : reg.address + reg.size] = raw.to_bytes(reg.size, self.model.byte_order)
+        self._mem[reg.address : reg.address + reg.size] = raw.to_bytes(reg.size, self._order)
+        self._shown = None
 
     def _set_clamped(self, name: str, value: float) -> None:
         reg = self._reg(name)
@@ -149,7 +160,7 @@ class EmulatedServo:
     # --- motion ------------------------------------------------------------------------------------
 
     def _torque(self) -> bool:
-        return self._get("torque_enable") == 1
+        return self._mem[self._torque_address] == 1
 
     def _latched(self) -> bool:
         """A fault that holds torque off (P2: Hardware Error Status bits in Shutdown; others: any)."""
@@ -185,38 +196,43 @@ class EmulatedServo:
         return min(v, cap) if v > 0 else cap
 
     def _advance(self, now: float | None = None) -> None:
+        """Bring the shaft and the present-value registers up to ``now`` (monotonic s)."""
         now = self._clock() if now is None else now
         dt = now - self._t
         self._t = max(now, self._t)
-        target = float(self._target())
-        pushing = False
-        if self._block is not None:
-            tick, side, _ = self._block
-            if side > 0 and target > tick:
-                target, pushing = float(tick), True
-            elif side < 0 and target < tick:
-                target, pushing = float(tick), True
-        torque = self._torque()
         velocity = 0.0
-        if torque and self._pos != target:
-            v = self.speed()
-            d = target - self._pos
-            if dt > 0:
-                step = v * dt
-                self._pos = target if abs(d) <= step else self._pos + math.copysign(step, d)
+        load = self._load
+        if self._mem[self._torque_address] == 1:
+            target = float(self._target())
+            pushing = False
+            if self._block is not None:
+                tick, side, _ = self._block
+                if (side > 0 and target > tick) or (side < 0 and target < tick):
+                    target, pushing = float(tick), True
             if self._pos != target:
-                velocity = math.copysign(v, d)
-        pressed = pushing and torque and self._pos == target
-        load = self._block[1] * self._block[2] if pressed and self._block else self._load
+                v = self.speed()
+                d = target - self._pos
+                if dt > 0:
+                    step = v * dt
+                    self._pos = target if abs(d) <= step else self._pos + math.copysign(step, d)
+                if self._pos != target:
+                    velocity = math.copysign(v, d)
+            if pushing and self._pos == target and self._block is not None:
+                load = self._block[1] * self._block[2]
         self._refresh(velocity, self._pos, load)
 
     def _refresh(self, velocity: float, pos: float, load: int | None = None) -> None:
         f = self.facts
+        load = self._load if load is None else load
+        shown = (round(pos), round(velocity / f.speed_unit), load)
+        if shown == self._shown:
+            return
         self._set_clamped("present_position", pos)
         self._set_clamped(f.velocity_register, velocity / f.speed_unit)
         if self.model.has("moving"):
             self._set("moving", 1 if velocity else 0)
-        self._set_clamped(f.load_register, self._load if load is None else load)
+        self._set_clamped(f.load_register, load)
+        self._shown = shown
 
     # --- firmware operations (called by the protocol handlers, under the lock) ---------------------
 
@@ -238,70 +254,68 @@ class EmulatedServo:
 
     def check(self, address: int, data: bytes) -> WriteResult:
         """What the firmware would say to writing ``data`` at ``address`` (nothing is changed)."""
-        result, _ = self._check(address, data)
-        return result
+        return self._check(address, data)[0]
 
-    def _check(self, address: int, data: bytes) -> tuple[WriteResult, bytearray]:
+    def _check(self, address: int, data: bytes) -> tuple[WriteResult, set[str], bytearray | None]:
+        """(verdict, registers touched, memory as it would be after the write or None past the end)."""
         end = address + len(data)
         if not data or end > len(self._mem):
-            return WriteResult.ACCESS, self._mem
+            return WriteResult.ACCESS, set(), None
         names = self._owner[address:end]
-        if None in names:
-            return WriteResult.ACCESS, self._mem
-        touched = dict.fromkeys(names)  # in address order, once each
         new = bytearray(self._mem)
         new[address:end] = data
+        if None in names:
+            return WriteResult.ACCESS, set(n for n in names if n), new
+        touched = set(names)
         rules = self.rules
         lock_reg = rules.eeprom_locked_by
-        locked = lock_reg is not None and self.model.has(lock_reg) and self._get(lock_reg) != 0
+        locked = lock_reg is not None and lock_reg in self._regs and self._get(lock_reg) != 0
         for name in touched:
-            reg = self._reg(name)
+            reg = self._regs[name]
             if reg.access == "r":
-                return WriteResult.ACCESS, self._mem
+                return WriteResult.ACCESS, touched, new
             if not rules.partial_writes and (reg.address < address or reg.address + reg.size > end):
-                return WriteResult.LENGTH, self._mem
-            if reg.area == "eeprom" and locked:
-                return WriteResult.LOCKED, self._mem
-        if "torque_enable" in touched and not rules.name.startswith("feetech"):
-            reg = self._reg("torque_enable")
-            if new[reg.address] not in (0, 1):
-                return WriteResult.RANGE, self._mem
-        if "goal_position" in touched and rules.goal_outside_limits == "refuse":
+                return WriteResult.LENGTH, touched, new
+            if locked and reg.area == "eeprom":
+                return WriteResult.LOCKED, touched, new
+        if (
+            "torque_enable" in touched
+            and rules.torque_values
+            and new[self._torque_address] not in rules.torque_values
+        ):
+            return WriteResult.RANGE, touched, new
+        if "goal_position" in touched and rules.goal_outside_limits == "refuse" and self._limits_active():
             goal = self._decode(new, "goal_position")
-            lo = self._decode(new, "min_position_limit")
-            hi = self._decode(new, "max_position_limit")
-            if self._limits_active() and not lo <= goal <= hi:
-                return WriteResult.LIMIT, self._mem
-        return WriteResult.OK, new
+            if not self._decode(new, "min_position_limit") <= goal <= self._decode(new, "max_position_limit"):
+                return WriteResult.LIMIT, touched, new
+        return WriteResult.OK, touched, new
 
     def _decode(self, mem: bytearray, name: str) -> int:
         reg = self._reg(name)
-        raw = int.from_bytes(mem[reg.address : reg.address + reg.size], self.model.byte_order)
-        return decode_value(reg, raw)
+        raw = int.from_bytes(mem[reg.address : reg.address + reg.size], self._order)
+        return raw if reg.sign_bit is None else decode_value(reg, raw)
 
     def write(self, address: int, data: bytes, now: float, instruction: str = "write") -> WriteResult:
         """Apply a write as the firmware would; record it (and the goal in it) either way."""
         self._advance(now)
         data = bytes(data)
-        result, new = self._check(address, data)
+        result, touched, new = self._check(address, data)
         self.counters["writes"] += 1
         self.writes.append(WriteRecord(now, address, data, instruction, result))
-        goal = self._reg("goal_position")
-        if address < goal.address + goal.size and goal.address < address + len(data):
-            merged = bytearray(self._mem)
-            end = min(address + len(data), len(merged))
-            merged[address:end] = data[: end - address]
-            value = self._decode(merged, "goal_position")
+        if "goal_position" in touched and new is not None:
+            value = self._decode(new, "goal_position")
             lo, hi = self.limits
-            self.goal_writes.append(GoalWrite(now, value, result is WriteResult.OK, lo <= value <= hi))
-        if result is not WriteResult.OK:
+            goal = GoalWrite(now, value, result is WriteResult.OK, lo <= value <= hi)
+            self.goal_writes.append(goal)
+            if not goal.within_limits:
+                self._violations.append(goal)
+                self.counters["violations"] += 1
+        if result is not WriteResult.OK or new is None:
             self.counters["refused"] += 1
             return result
-        torque = self._reg("torque_enable")
-        if address <= torque.address < address + len(data) and self._latched():
-            new[torque.address] = 0  # after a shutdown only a reboot (or clearing the fault) re-enables
-        self._mem[:] = new
-        self._advance(now)
+        if "torque_enable" in touched and self._latched():
+            new[self._torque_address] = 0  # after a shutdown only a reboot (or clearing the fault) re-enables
+        self._mem[:] = new  # present-value registers are read-only, so what they show is unchanged
         return result
 
     def reboot(self, now: float) -> None:
@@ -372,9 +386,9 @@ class EmulatedServo:
 
     @property
     def violations(self) -> list[GoalWrite]:
-        """Every goal received outside the safe limits (accepted by the firmware or not)."""
+        """Every goal received outside the safe limits (accepted by the firmware or not), all kept."""
         with self._lock:
-            return [g for g in self.goal_writes if not g.within_limits]
+            return list(self._violations)
 
     def set_load(self, value: int) -> None:
         """The load/current the servo reports when not pressed against an obstacle (register units)."""
