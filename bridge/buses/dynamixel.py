@@ -74,6 +74,9 @@ class Dynamixel2Bus(DynamixelBus):
     def _rx(self) -> tuple[list[int], int]:
         return self._ph.rxPacket(self._port, False)
 
+    def _data_length(self, packet: list[int]) -> int:
+        return (packet[5] | packet[6] << 8) - 4  # LEN counts INST, ERR, data, CRC (after unstuffing)
+
     def _decode_status(self, model: ServoModel, error_byte: int) -> StatusDecode:
         number = error_byte & 0x7F
         errors = (P2_ERROR_NUMBERS.get(number, f"error {number}"),) if number else ()
@@ -91,6 +94,9 @@ class Dynamixel1Bus(DynamixelBus):
 
     def _rx(self) -> tuple[list[int], int]:
         return self._ph.rxPacket(self._port)
+
+    def _data_length(self, packet: list[int]) -> int:
+        return packet[3] - 2  # LEN counts ERR, data, checksum
 
     def _ping(self, servo_id: int) -> int | None:
         self.stats.packets_sent += 1  # the SDK's ping is PING + READ(model number)

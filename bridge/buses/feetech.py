@@ -52,6 +52,9 @@ class FeetechBus(SerialSdkBus):
     def _rx(self) -> tuple[list[int], int]:
         return self._ph.rxPacket(self._port)
 
+    def _data_length(self, packet: list[int]) -> int:
+        return packet[3] - 2  # LEN counts ERR, data, checksum
+
     def _ping(self, servo_id: int) -> int | None:
         packet = [0, 0, servo_id, 2, _PING, 0]  # header and checksum are filled in by the SDK
         _, result, error = self._ph.txRxPacket(self._port, packet)

@@ -56,6 +56,10 @@ class SerialSdkBus(Bus):
     def _rx(self) -> tuple[list[int], int]:
         """Receive one status packet: (packet, result code)."""
 
+    @abstractmethod
+    def _data_length(self, packet: list[int]) -> int:
+        """How many data bytes a received status packet carries (from its LEN field)."""
+
     # ---------------------------------------------------------------- port
     def _open(self) -> None:
         sdk = self._sdk()
@@ -140,6 +144,7 @@ class SerialSdkBus(Bus):
             error_at=self._ERROR_AT,
             data_at=self._DATA_AT,
             size=reg.size,
+            data_length=self._data_length,
         )
         out: dict[int, int | None] = {}
         for sid in ids:

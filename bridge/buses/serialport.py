@@ -131,29 +131,38 @@ def collect_replies(
     error_at: int,
     data_at: int,
     size: int,
+    data_length: Callable[[list[int]], int],
 ) -> tuple[dict[int, tuple[int, bytes]], dict[int, str]]:
     """Read the status packets a sync read asked for, by the ID each one carries.
 
-    ``rx()`` is the SDK's packet receiver: (packet bytes, result code). Unlike the SDKs' group
+    ``rx()`` is the SDK's packet receiver: (packet bytes, result code); ``data_length(packet)`` is
+    how many data bytes a status packet carries (from its LEN field). Unlike the SDKs' group
     readers, a missing or corrupt reply does not throw away the replies after it: every packet that
-    arrives is kept for its ID until all answered or the reply timer ran out.
+    arrives is kept for its ID until all answered or the reply timer ran out. A status whose data is
+    not ``size`` bytes long answers some other request (a late reply) and is skipped.
     Returns ({id: (error byte, data)}, {id: why it is missing}).
     """
     got: dict[int, tuple[int, bytes]] = {}
     wanted = set(ids)
-    corrupt = 0
+    corrupt = stray = 0
     for _ in range(2 * len(ids) + 2):  # every call ends with one packet, one corrupt chunk, or timeout
         if wanted <= got.keys():
             break
         packet, result = rx()
         if result == success:
             sid = packet[id_at]
-            data = bytes(packet[data_at : data_at + size])
-            if sid in wanted and sid not in got:
-                got[sid] = (packet[error_at], data)
+            if sid not in wanted or sid in got or data_length(packet) not in (0, size):
+                stray += 1  # 0 data bytes: an error status, which the bus decodes
+                continue
+            got[sid] = (packet[error_at], bytes(packet[data_at : data_at + size]))
         elif result == timeout:
             break
         else:
             corrupt += 1
-    why = "no valid reply (a corrupt packet was seen)" if corrupt else "no reply (timeout)"
+    if corrupt:
+        why = "no valid reply (a corrupt packet was seen)"
+    elif stray:
+        why = "no reply (a stray status packet was skipped)"
+    else:
+        why = "no reply (timeout)"
     return got, {sid: why for sid in ids if sid not in got}

@@ -48,8 +48,8 @@ class Harness:
         """Let the servos move to ``goals`` (torque on)."""
         raise NotImplementedError
 
-    def goal_writes(self, bus: Bus) -> list[dict[int, int]]:
-        """Every goal write that reached a servo, oldest first: [{servo_id: ticks}]."""
+    def goal_writes(self, bus: Bus) -> dict[int, list[int]]:
+        """Every goal that reached each servo, oldest first: {servo_id: [ticks, ...]}."""
         raise NotImplementedError
 
     def fail_reads(self, bus: Bus, servo_id: int, count: int | None) -> None:
@@ -80,7 +80,11 @@ class MockHarness(Harness):
         self.clock.advance(10.0)
 
     def goal_writes(self, bus):
-        return [w.values for w in bus.goal_writes()]
+        out: dict[int, list[int]] = {}
+        for w in bus.goal_writes():
+            for sid, value in w.values.items():
+                out.setdefault(sid, []).append(value)
+        return out
 
     def fail_reads(self, bus, servo_id, count):
         bus.fail_reads(servo_id, count)
@@ -181,7 +185,7 @@ class BusContract:
                 else:
                     assert abs(r.value - goal) <= 30
         if harness.observes_writes:
-            assert harness.goal_writes(bus)[-1] == goals
+            assert {sid: v[-1] for sid, v in harness.goal_writes(bus).items()} == goals
 
     def test_one_packet_per_cycle(self, bus, harness):
         goals = _goals(harness.servos, 0.5)
@@ -225,7 +229,8 @@ class BusContract:
         hi = get_model(name).tick_range[1]
         goals = _goals(harness.servos, 0.5)
         goals[sid] = hi + 1
-        before_writes = list(harness.goal_writes(bus)) if harness.observes_writes else None
+        bus.write_goals(_goals(harness.servos, 0.4))  # something on record to compare with
+        before_writes = harness.goal_writes(bus) if harness.observes_writes else None
         sent, written = bus.stats.packets_sent, bus.stats.bytes_written
         with pytest.raises(SafetyError) as info:
             bus.write_goals(goals)
@@ -313,6 +318,83 @@ class TestMockBus(BusContract):
     @pytest.fixture(params=["xl330-m288", "xm430-w350", "ax-12a", "sts3215", "scs0009"])
     def harness(self, request):
         return MockHarness(request.param)
+
+
+class EmulatorHarness(Harness):
+    """A Dynamixel or Feetech bus through its vendor SDK, over the emulator's pty. The emulator's
+    clock is a ``ManualClock``, so motion is exact; its servos record every goal they receive."""
+
+    def __init__(self, protocol: str, model: str):
+        from bridge.emulator import EmulatedServoSpec, Emulator
+
+        self.protocol = protocol
+        self.servos = dict.fromkeys((1, 2, 3), model)
+        self.clock = ManualClock(1000.0)
+        self.emu = Emulator([EmulatedServoSpec(i, model) for i in self.servos], protocol, clock=self.clock)
+        self.port = self.emu.start()
+
+    def make(self, **kw) -> Bus:
+        kw.setdefault("timeout_s", 0.05)  # a missing reply costs 50 ms
+        return super().make(**kw)
+
+    def missing_port_bus(self) -> Bus:
+        return create_bus(self.protocol, "/dev/graspbridge-no-such-port", self.baud, self.servos)
+
+    def settle(self, bus, goals):
+        self._caught_up(bus)
+        self.clock.advance(10.0)
+
+    def _caught_up(self, bus: Bus) -> None:
+        """Wait until the emulator has handled every byte the bus sent (sync writes get no reply)."""
+        assert self.emu.wait_until(lambda: self.emu.counters["bytes_in"] >= bus.stats.bytes_written)
+
+    def goal_writes(self, bus):
+        self._caught_up(bus)
+        return {
+            sid: [g.value for g in self.emu.servo(sid).goal_writes]
+            for sid in self.servos
+            if self.emu.servo(sid).goal_writes
+        }
+
+    def fail_reads(self, bus, servo_id, count):
+        self.emu.kill(servo_id)
+        if count is None:
+            return
+        assert count == 1
+        drain = bus._drain
+
+        def revive_then_drain():  # the bus drains before it re-tries: the first try has failed
+            self.emu.kill(servo_id, dead=False)
+            bus._drain = drain
+            drain()
+
+        bus._drain = revive_then_drain
+
+    def set_fault(self, bus, servo_id, name):
+        self.emu.trigger(servo_id, name)
+
+    def close(self):
+        assert not self.emu.violations, self.emu.violations  # no goal outside the limits ever arrived
+        self.emu.stop()
+
+
+SDK_BUSES = [
+    ("dynamixel2", "xl330-m288"),
+    ("dynamixel2", "xm430-w350"),
+    ("dynamixel1", "ax-12a"),
+    ("feetech-sts", "sts3215"),
+    ("feetech-scs", "scs0009"),
+]
+
+
+class TestSdkBusOverEmulator(BusContract):
+    """The contract on each SDK bus, through the real SDK, over the emulator's pty."""
+
+    @pytest.fixture(params=SDK_BUSES, ids=[f"{p}-{m}" for p, m in SDK_BUSES])
+    def harness(self, request):
+        h = EmulatorHarness(*request.param)
+        yield h
+        h.close()
 
 
 # --------------------------------------------------------------------------------------- hardware
