@@ -22,7 +22,7 @@ import statistics
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
@@ -146,7 +146,7 @@ def _table(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, out: Callable[[str], object] = print) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[1], formatter_class=argparse.RawTextHelpFormatter
     )
@@ -181,9 +181,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bench_bridge: {err}", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps({"servos": args.servos, "cycles": args.cycles, "results": results}))
+        out(json.dumps({"servos": args.servos, "cycles": args.cycles, "results": results}))
     else:
-        print(_table(results))
+        out(_table(results))
     return 0 if all(r["bytes_ok"] and not r["failed_reads"] for r in results) else 1
 
 

@@ -1,0 +1,165 @@
+"""SDK buses over the emulator, beyond the contract: bytes on the wire per cycle equal the protocol's
+minimum (protocols.md §5), STS and SCS buses in one process, lossy links (no stale value passed on
+as fresh, every fault retried and counted), and the benchmark tool."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from bridge.buses.mock import ManualClock
+from bridge.buses.registry import create_bus
+from bridge.emulator import EmulatedServoSpec, Emulator
+from bridge.wire.sizes import cycle_bytes
+
+MODEL = {
+    "dynamixel2": "xl330-m288",
+    "dynamixel1": "ax-12a",
+    "feetech-sts": "sts3215",
+    "feetech-scs": "scs0009",
+}
+
+
+def emulator(protocol: str, n: int, **kw) -> Emulator:
+    specs = [EmulatedServoSpec(i, MODEL[protocol], initial_position=300 + 10 * i) for i in range(1, n + 1)]
+    kw.setdefault("clock", ManualClock(1000.0))
+    return Emulator(specs, protocol, **kw)
+
+
+@pytest.mark.parametrize("protocol", list(MODEL))
+@pytest.mark.parametrize("n", [1, 5, 25])
+def test_bytes_per_cycle_equal_the_protocol_minimum(protocol, n):
+    with emulator(protocol, n) as emu:
+        with create_bus(
+            protocol, emu.port, 1_000_000, dict.fromkeys(range(1, n + 1), MODEL[protocol])
+        ) as bus:
+            bus.read_positions()
+            start = bus.stats.bytes_written + bus.stats.bytes_read
+            cycles = 3
+            for k in range(cycles):
+                bus.write_goals(dict.fromkeys(range(1, n + 1), 400 + k))
+                assert all(r.ok for r in bus.read_positions().values())
+            total = bus.stats.bytes_written + bus.stats.bytes_read
+            assert total - start == cycles * cycle_bytes(protocol, n)
+            # The other end of the wire agrees (it counts its output just after writing it).
+            emu.wait_until(lambda: emu.counters["bytes_in"] + emu.counters["bytes_out"] >= total)
+            assert emu.counters["bytes_in"] + emu.counters["bytes_out"] == total
+            if protocol == "dynamixel2":
+                assert cycle_bytes(protocol, n) == 28 + 21 * n
+            elif protocol.startswith("feetech"):
+                assert cycle_bytes(protocol, n) == 16 + 12 * n
+
+
+def test_sts_and_scs_buses_in_one_process_read_and_write_correctly():
+    import scservo_sdk.scservo_def as scs_def
+
+    clock = ManualClock(1000.0)
+    with (
+        emulator("feetech-sts", 3, clock=clock) as sts_emu,
+        emulator("feetech-scs", 3, clock=clock) as scs_emu,
+    ):
+        sts = create_bus("feetech-sts", sts_emu.port, 1_000_000, dict.fromkeys((1, 2, 3), "sts3215")).open()
+        scs = create_bus("feetech-scs", scs_emu.port, 1_000_000, dict.fromkeys((1, 2, 3), "scs0009")).open()
+        try:
+            for k, end in enumerate((0, 1, 0, 1)):
+                scs_def.SCS_SETEND(end)  # whatever another library left in the SDK's global
+                assert sts.ping(1) == 777 and scs.ping(1) == 1284
+                sts.set_torque([1, 2, 3], True)
+                scs.set_torque([1, 2, 3], True)
+                sts_goals = {1: 0x0102 + k, 2: 3000 + k, 3: 17}
+                scs_goals = {1: 0x0102 + k, 2: 1000 - k, 3: 5}
+                sts.write_goals(sts_goals)
+                scs.write_goals(scs_goals)
+                for emu, bus in ((sts_emu, sts), (scs_emu, scs)):  # the sync writes have arrived
+                    assert emu.wait_until(
+                        lambda e=emu, b=bus: e.counters["bytes_in"] >= b.stats.bytes_written
+                    )
+                clock.advance(10.0)
+                assert {s: r.value for s, r in sts.read_positions().items()} == sts_goals
+                assert {s: r.value for s, r in scs.read_positions().items()} == scs_goals
+                assert [g.value for g in scs_emu.servo(1).goal_writes][-1] == 0x0102 + k
+        finally:
+            scs_def.SCS_SETEND(0)
+            sts.close()
+            scs.close()
+
+
+@pytest.mark.parametrize("protocol", list(MODEL))
+def test_a_lossy_link_never_passes_a_stale_value_as_fresh(protocol):
+    """3 % dropped and 3 % corrupted replies: every fresh reading is exactly the servo's value, every
+    failed one carries no value, and every fault is retried within the budget and counted."""
+    n, cycles = 5, 150
+    with emulator(protocol, n, faults="drop=0.03,corrupt=0.03,seed=7") as emu:
+        for sid in range(1, n + 1):
+            emu.set_load(sid, 40 + sid)
+        bus = create_bus(
+            protocol,
+            emu.port,
+            1_000_000,
+            dict.fromkeys(range(1, n + 1), MODEL[protocol]),
+            retries=2,
+            timeout_s=0.01,
+        )
+        with bus:
+            fresh = failed = 0
+            for _ in range(cycles):
+                for readings, expected in (
+                    (bus.read_positions(), {s: 300 + 10 * s for s in range(1, n + 1)}),
+                    (bus.read_loads(), {s: 40 + s for s in range(1, n + 1)}),
+                ):
+                    for sid, r in readings.items():
+                        if r.ok:
+                            fresh += 1
+                            assert r.value == expected[sid] and 1 <= r.attempts <= 3
+                        else:
+                            failed += 1
+                            assert r.value is None and r.time is None and r.error and r.attempts == 3
+            faults = emu.counters["dropped"] + emu.counters["corrupted"]
+            assert faults > 0 and bus.stats.retries > 0
+            # every reply that went wrong cost its servo one attempt (a busy machine may add timeouts)
+            assert sum(bus.stats.attempt_failures.values()) >= faults
+            assert sum(bus.stats.read_failures.values()) == failed
+            assert fresh + failed == 2 * cycles * n
+
+
+def test_late_replies_are_not_taken_for_another_register():
+    """Protocol 2.0: a position reply arriving while currents are being read is skipped (it is 4 bytes
+    long, a current 2), so no load reading ever shows a position."""
+    n = 3
+    with emulator("dynamixel2", n, faults="late=0.1,late_ms=15,seed=3") as emu:
+        for sid in range(1, n + 1):
+            emu.set_load(sid, 7)
+        bus = create_bus(
+            "dynamixel2",
+            emu.port,
+            1_000_000,
+            dict.fromkeys(range(1, n + 1), "xl330-m288"),
+            retries=1,
+            timeout_s=0.005,
+        )
+        with bus:
+            for _ in range(60):
+                for sid, r in bus.read_positions().items():
+                    assert not r.ok or r.value == 300 + 10 * sid
+                for r in bus.read_loads().values():
+                    assert not r.ok or r.value == 7
+            assert emu.counters["late"] > 0
+
+
+def test_bench_tool_reports_bytes_equal_to_the_minimum():
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+    try:
+        import bench_bridge
+    finally:
+        sys.path.pop(0)
+    out = []
+    code = bench_bridge.main(["--servos", "4", "--cycles", "10", "--in-process", "--json"], out=out.append)
+    result = json.loads(out[0])
+    assert code == 0 and result["servos"] == 4
+    assert [r["protocol"] for r in result["results"]] == list(bench_bridge.PROTOCOLS)
+    for r in result["results"]:
+        assert r["bytes_per_cycle"] == r["min_bytes_per_cycle"] == cycle_bytes(r["protocol"], 4)
+        assert r["bytes_ok"] and r["failed_reads"] == 0 and r["median_ms"] > 0
