@@ -191,3 +191,21 @@ def test_setbaudrate_reopen_keeps_the_pty_alive(bus):
     assert ph.ping(port, 1)[1] == COMM_SUCCESS
     assert port.setBaudRate(1_000_000)
     assert ph.ping(port, 5)[1] == COMM_SUCCESS
+
+
+def test_bulk_write_and_fast_bulk_read(bus):
+    from dynamixel_sdk import GroupBulkWrite
+
+    emu, port, ph = bus
+    bw = GroupBulkWrite(port, ph)
+    assert bw.addParam(1, 65, 1, [1])
+    assert bw.addParam(2, PROFILE_ACC, 4, list((0x00FDFFFF).to_bytes(4, "little")))
+    assert bw.txPacket() == COMM_SUCCESS
+    assert emu.wait_until(lambda: emu.servo(2).reg("profile_acceleration") == 0x00FDFFFF)
+    assert emu.servo(1).reg("led") == 1 and emu.counters["replies"] == 0
+    emu.servo(3).set_position(777)
+    br = GroupBulkRead(port, ph)
+    assert br.addParam(1, 65, 1)
+    assert br.addParam(3, PRESENT, 4)
+    assert br.fastBulkRead() == COMM_SUCCESS
+    assert (br.getData(1, 65, 1), br.getData(3, PRESENT, 4)) == (1, 777)
