@@ -40,7 +40,7 @@ from ..wire.packets import BadPacket, Instruction
 from .faults import FaultEvent, FaultInjector, FaultSpec, parse_faults
 from .firmware import FIRMWARE, Reply
 from .models import RULES
-from .servo import EmulatedServo, GoalWrite
+from .servo import HISTORY, EmulatedServo, GoalWrite
 from .spec import EmulatedServoSpec
 from .timing import baud_of, sleep_until, speed_constant
 
@@ -105,7 +105,19 @@ def _validate(servos: Sequence[EmulatedServoSpec], protocol: str, faults: FaultS
 
 
 class Emulator:
-    """Emulated servos answering on a pty. See the module docstring."""
+    """Emulated servos answering on a pty. See the module docstring.
+
+    - ``servos``: one :class:`EmulatedServoSpec` each; every model must speak ``protocol``.
+    - ``protocol``: ``dynamixel1``, ``dynamixel2``, ``feetech-sts`` or ``feetech-scs``.
+    - ``faults``: a :class:`FaultSpec` or its text (``faults.py``); None for none.
+    - ``wire_timing``: take each packet's wire time and each servo's return delay (real clock).
+    - ``baud``: the pty's initial speed, and the speed assumed when the client's cannot be read.
+    - ``clock``: the monotonic clock that moves the servos and times ``dead=ID@Ts`` faults (tests
+      pass a fake one for exact motion).
+    - ``history``: writes and goals each servo remembers (violations are all kept).
+
+    Raises :class:`EmulatorConfigError` listing every problem with the servos or the fault events.
+    """
 
     def __init__(
         self,
@@ -116,6 +128,7 @@ class Emulator:
         wire_timing: bool = False,
         baud: int = 1_000_000,
         clock: Callable[[], float] = time.monotonic,
+        history: int = HISTORY,
     ):
         spec = faults if isinstance(faults, FaultSpec) else parse_faults(faults)
         _validate(servos, protocol, spec)
@@ -127,7 +140,8 @@ class Emulator:
         self._clock = clock
         self._lock = threading.RLock()
         self._servos: dict[int, EmulatedServo] = {
-            s.id: EmulatedServo(s, self.rules, self._lock, clock) for s in sorted(servos, key=lambda s: s.id)
+            s.id: EmulatedServo(s, self.rules, self._lock, clock, history)
+            for s in sorted(servos, key=lambda s: s.id)
         }
         self._firmware = FIRMWARE[protocol](self.rules, self._servos)
         self._codec = codec_for(protocol)
@@ -327,6 +341,7 @@ class Emulator:
                     self._do_vanish()
                     break
                 now = self._clock()
+                real = time.monotonic()  # wire timing runs on the real clock, whatever moves the servos
                 self._apply(self._injector.due(self.counters["packets"], now - self._t0))
                 if self.vanished:
                     break
@@ -346,7 +361,7 @@ class Emulator:
                     if isinstance(packet, BadPacket):
                         self.counters["bad_packets"] += 1
                         continue
-                    self._serve(packet, now)
+                    self._serve(packet, now, real)
                     if self.vanished:
                         break
                 self.counters["skipped_bytes"] = parser.skipped
@@ -383,7 +398,7 @@ class Emulator:
                 setattr(self, name, -1)
         self.vanished = True
 
-    def _serve(self, packet: Instruction, arrival: float) -> None:
+    def _serve(self, packet: Instruction, arrival: float, real_arrival: float) -> None:
         self.counters["packets"] += 1
         number = self.counters["packets"]
         self._apply(self._injector.due(number, arrival - self._t0))
@@ -393,8 +408,10 @@ class Emulator:
         now = arrival
         if self.wire_timing:
             byte_s = 10.0 / baud_of(self._slave, self.baud)
-            now = max(arrival, self._bus_free) + self._codec.instruction_size(packet) * byte_s
-            self._bus_free = now
+            end = max(real_arrival, self._bus_free) + self._codec.instruction_size(packet) * byte_s
+            self._bus_free = end
+            if self._clock is time.monotonic:
+                now = end  # the servo acts when the last byte is in
         with self._lock:
             replies = self._firmware.handle(packet, now)
         if replies:
@@ -420,14 +437,14 @@ class Emulator:
                 self.counters["late"] += 1
                 counters["late"] += 1
                 time.sleep(self.faults.late_s)
-                self._bus_free = max(self._bus_free, self._clock())
+                self._bus_free = max(self._bus_free, time.monotonic())
             self.counters["replies"] += 1
             counters["replies"] += 1
             if self.wire_timing:
                 with self._lock:
                     delay = reply.servo.return_delay_s()
                 end = self._bus_free + delay + len(pkt) * byte_s
-                sleep_until(end, self._clock)
+                sleep_until(end)
                 self._bus_free = end
                 self._write(pkt)
             else:
