@@ -130,10 +130,20 @@ class SerialSdkBus(Bus):
         group = sdk.GroupSyncRead(self._port, self._ph, reg.address, reg.size)
         for sid in ids:
             group.addParam(sid)
-        result = group.txPacket()
-        if result != sdk.COMM_SUCCESS:
+        return self._collect(group.txPacket(), reg, ids)
+
+    def _read(self, servo_id: int, reg: Register) -> int | None:
+        # readTx + our collector rather than readTxRx: the SDK's readTxRx would take a late status of
+        # another length (a 2-byte current for a 4-byte position) and slice its CRC in as data.
+        result = self._ph.readTx(self._port, servo_id, reg.address, reg.size)
+        return self._collect(result, reg, [servo_id])[servo_id]
+
+    def _collect(self, sent: int, reg: Register, ids: list[int]) -> dict[int, int | None]:
+        """After a read request went out (SDK result ``sent``): each servo's raw value, or None."""
+        sdk = self._sdk()
+        if sent != sdk.COMM_SUCCESS:
             for sid in ids:
-                self._record_failure(sid, f"sync read not sent: {self._why(result)}")
+                self._record_failure(sid, f"read request not sent: {self._why(sent)}")
             return dict.fromkeys(ids)
         got, missing = collect_replies(
             self._rx,
@@ -158,17 +168,6 @@ class SerialSdkBus(Bus):
                 out[sid] = None
                 self._record_failure(sid, missing[sid])
         return out
-
-    def _read(self, servo_id: int, reg: Register) -> int | None:
-        data, result, error = self._ph.readTxRx(self._port, servo_id, reg.address, reg.size)
-        if result != self._sdk().COMM_SUCCESS:
-            self._record_failure(servo_id, self._why(result))
-            return None
-        self._record_status(servo_id, error)
-        if len(data) != reg.size:
-            self._record_failure(servo_id, "reply carried no data")
-            return None
-        return self._decode(servo_id, bytes(data))
 
     def _write(self, servo_id: int, reg: Register, raw: int) -> bool:
         data = self._encode(servo_id, reg, raw)
