@@ -8,24 +8,24 @@ buses:
 speed_limit: 4.0                # rad/s at each servo shaft
 
 joints:                       # limits [lo, hi] in rad of every mapped joint
-  thumb_proximal_x:       [-0.2, 1.2]
+  thumb_proximal_x:       [-0.2, 1.3]
   thumb_proximal_y:       [-0.6, 0.6]
   thumb_intermediate_x:   [0.0, 1.4]
   index_proximal_x:       [-0.3, 1.6]
   index_proximal_y:       [-0.35, 0.35]
-  index_intermediate_x:   [0.0, 1.8]
+  index_intermediate_x:   [0.0, 1.9]
   index_distal_x:         [0.0, 1.4]
   middle_proximal_x:      [-0.3, 1.6]
   middle_proximal_y:      [-0.35, 0.35]
-  middle_intermediate_x:  [0.0, 1.8]
+  middle_intermediate_x:  [0.0, 1.9]
   middle_distal_x:        [0.0, 1.4]
   ring_proximal_x:        [-0.3, 1.6]
   ring_proximal_y:        [-0.35, 0.35]
-  ring_intermediate_x:    [0.0, 1.8]
+  ring_intermediate_x:    [0.0, 1.9]
   ring_distal_x:          [0.0, 1.4]
   pinky_proximal_x:       [-0.3, 1.6]
   pinky_proximal_y:       [-0.35, 0.35]
-  pinky_intermediate_x:   [0.0, 1.8]
+  pinky_intermediate_x:   [0.0, 1.9]
   pinky_distal_x:         [0.0, 1.4]
 
 # The palm's six degrees of freedom (translation and rotation) are the arm's job.
@@ -38,7 +38,7 @@ servos:
     bus: main
     name: thumb_mcp_flex
     joints: {thumb_proximal_x: 1.0}
-    calibration: {zero: 2048, direction: 1, min: 1853, max: 2895}
+    calibration: {zero: 2048, direction: 1, min: 1853, max: 2936}
     load_threshold: 300
   - id: 2
     model: xl330-m288
@@ -74,7 +74,7 @@ servos:
     bus: main
     name: index_pip
     joints: {index_intermediate_x: 1.0}
-    calibration: {zero: 2048, direction: -1, min: 810, max: 2112}
+    calibration: {zero: 2048, direction: -1, min: 769, max: 2112}
     load_threshold: 300
   - id: 7
     model: xl330-m288
@@ -103,7 +103,7 @@ servos:
     bus: main
     name: middle_pip
     joints: {middle_intermediate_x: 1.0}
-    calibration: {zero: 2048, direction: 1, min: 1984, max: 3286}
+    calibration: {zero: 2048, direction: 1, min: 1984, max: 3327}
     load_threshold: 300
   - id: 11
     model: xl330-m288
@@ -132,7 +132,7 @@ servos:
     bus: main
     name: ring_pip
     joints: {ring_intermediate_x: 1.0}
-    calibration: {zero: 2048, direction: -1, min: 810, max: 2112}
+    calibration: {zero: 2048, direction: -1, min: 769, max: 2112}
     load_threshold: 300
   - id: 15
     model: xl330-m288
@@ -161,7 +161,7 @@ servos:
     bus: main
     name: pinky_pip
     joints: {pinky_intermediate_x: 1.0}
-    calibration: {zero: 2048, direction: 1, min: 1984, max: 3286}
+    calibration: {zero: 2048, direction: 1, min: 1984, max: 3327}
     load_threshold: 300
   - id: 19
     model: xl330-m288
