@@ -79,8 +79,8 @@ class StatusDecode:
 class BusStats:
     """Counters since the bus was made (or ``reset_stats()``).
 
-    packets_sent: instruction packets put on the wire (a sync read counts once; a Protocol 1.0 ping
-        counts as its PING + READ).
+    packets_sent: instruction packets put on the wire (a sync read counts once; a ping that also reads
+        the model number -- Protocol 1.0, Feetech -- counts as its PING + READ).
     retries: per-servo re-tries of reads and acknowledged writes (a sync read re-tried for 2 servos
         counts 2).
     attempt_failures: per servo, tries that got no usable answer (each one, including those a retry
@@ -240,15 +240,18 @@ class Bus(ABC):
         ``retries`` re-tries (default: the bus's budget)."""
         self._require_open()
         budget = self.retries if retries is None else retries
-        for attempt in range(budget + 1):
-            if attempt:
-                self._retry_pause()
-                self.stats.retries += 1
-            number = self._call(self._ping, servo_id)
-            self._absorb_statuses()
-            if number is not None:
-                return int(number)
-        return None
+        with self._lock:
+            for attempt in range(budget + 1):
+                if attempt:
+                    self._retry_pause()
+                    self.stats.retries += 1
+                self.stats.packets_sent += 1
+                number = self._call(self._ping, servo_id)
+                self._absorb_statuses()
+                self._failure_seen.clear()
+                if number is not None:
+                    return int(number)
+            return None
 
     def scan(
         self, ids: Iterable[int] | None = None, *, retries: int = 0
@@ -334,8 +337,11 @@ class Bus(ABC):
                 pass
             try:
                 failed = self._write_each("torque_enable", dict.fromkeys(self.servos, 0))
-            except Exception as err:
-                failed = dict.fromkeys(self.servos, f"{type(err).__name__}: {err}")
+            except Exception as err:  # the port is gone (PortError) or worse: every servo failed
+                kind = type(err) if isinstance(err, BusError) else BusError
+                return [
+                    kind(f"servo {sid}: torque not turned off: {err}", servo_id=sid) for sid in self.servos
+                ]
             return [
                 BusTimeoutError(f"servo {sid}: torque off not acknowledged ({why})", servo_id=sid)
                 for sid, why in failed.items()

@@ -93,6 +93,9 @@ class SerialSdkBus(Bus):
         port = self._port
         if port is None:
             return
+        # The SDK's "port in use" flag guards against concurrent transactions, which the bus's lock
+        # already excludes; an exception inside the SDK leaves it set, so clear it after every hook.
+        port.is_using = False
         self.stats.bytes_written += port.bytes_written - self._seen_written
         self.stats.bytes_read += port.bytes_read - self._seen_read
         self._seen_written, self._seen_read = port.bytes_written, port.bytes_read

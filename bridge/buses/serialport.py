@@ -22,14 +22,14 @@ from bridge.errors import PortError
 __all__ = ["UrlPort", "collect_replies", "port_error"]
 
 _HINTS = {
-    errno.ENOENT: "no such device: is the adapter plugged in? (ls /dev/ttyUSB* /dev/ttyACM*)",
-    errno.ENODEV: "no such device: is the adapter plugged in?",
-    errno.EACCES: "permission denied: add your user to the dialout group "
-    "(sudo usermod -aG dialout $USER, then log in again)",
-    errno.EPERM: "permission denied: add your user to the dialout group",
-    errno.EBUSY: "busy: another program is using it (another graspbridge, a servo tool, ModemManager?)",
-    errno.EAGAIN: "busy: another program has it open and locked (another graspbridge or a servo tool?)",
-    errno.EIO: "input/output error: was the adapter unplugged?",
+    errno.ENOENT: "is the adapter plugged in? (ls /dev/ttyUSB* /dev/ttyACM*)",
+    errno.ENODEV: "is the adapter plugged in?",
+    errno.ENXIO: "is the adapter plugged in?",
+    errno.EACCES: "add your user to the dialout group (sudo usermod -aG dialout $USER, then log in again)",
+    errno.EPERM: "add your user to the dialout group",
+    errno.EBUSY: "another program is using it (another graspbridge, a servo tool, ModemManager?)",
+    errno.EAGAIN: "another program has it open and locked (another graspbridge or a servo tool?)",
+    errno.EIO: "was the adapter unplugged?",
 }
 
 
@@ -85,7 +85,16 @@ class UrlPort:
 
     def clearPort(self):  # noqa: N802 - called before every transmit: drop stale input
         self._rx = b""
-        self.ser.reset_input_buffer()
+        self._flush_input()
+
+    def _flush_input(self) -> None:
+        try:
+            self.ser.reset_input_buffer()
+        except OSError:
+            raise
+        except Exception as err:  # termios.error on a vanished tty is not an OSError
+            code = err.args[0] if err.args and isinstance(err.args[0], int) else errno.EIO
+            raise OSError(code, os.strerror(code)) from err
 
     def drain(self) -> int:
         """Discard everything waiting in the receive buffer; returns how many bytes were read."""
@@ -93,7 +102,7 @@ class UrlPort:
             return 0
         junk = len(self._rx)
         self._rx = b""
-        self.ser.reset_input_buffer()
+        self._flush_input()
         waiting = self.ser.in_waiting
         junk += len(self.ser.read(waiting)) if waiting else 0
         self.is_using = False

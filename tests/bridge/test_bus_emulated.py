@@ -13,6 +13,7 @@ import pytest
 from bridge.buses.mock import ManualClock
 from bridge.buses.registry import create_bus
 from bridge.emulator import EmulatedServoSpec, Emulator
+from bridge.errors import PortError
 from bridge.wire.sizes import cycle_bytes
 
 MODEL = {
@@ -147,6 +148,25 @@ def test_late_replies_are_not_taken_for_another_register():
                 for r in bus.read_loads().values():
                     assert not r.ok or r.value == 7
             assert emu.counters["late"] > 0
+
+
+@pytest.mark.parametrize("protocol", list(MODEL))
+def test_a_vanished_port_is_one_port_error_and_torque_off_all_reports_it(protocol):
+    with emulator(protocol, 2) as emu:
+        bus = create_bus(
+            protocol, emu.port, 1_000_000, dict.fromkeys((1, 2), MODEL[protocol]), timeout_s=0.02
+        )
+        with bus:
+            assert all(r.ok for r in bus.read_positions().values())
+            emu.vanish()
+            for action in (bus.read_positions, lambda: bus.write_goals({1: 400, 2: 400})):
+                with pytest.raises(PortError) as info:
+                    action()
+                assert "unplugged" in str(info.value) and "\n" not in str(info.value)
+            failures = bus.torque_off_all()  # never raises on the way out
+            assert [e.servo_id for e in failures] == [1, 2]
+            assert all(isinstance(e, PortError) for e in failures)
+        assert not bus.is_open
 
 
 def test_bench_tool_reports_bytes_equal_to_the_minimum():
