@@ -76,6 +76,7 @@ def parse_grid(items: list[str]) -> list[tuple[str, list[Any]]]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from sim.errors import ConfigError
     from sim.run import simulate
     from sim.scenario import load_scenario, with_overrides
 
@@ -83,18 +84,30 @@ def run(args: argparse.Namespace) -> int:
     grid = parse_grid(args.grid)
     keys = [k for k, _ in grid]
     combos = list(itertools.product(*(v for _, v in grid))) if grid else [()]
-    scenarios = []
+    scenarios, invalid = [], {}
     for i, combo in enumerate(combos):
         values = dict(zip(keys, combo, strict=True))
         values["name"] = f"{base.name}#{i}"
-        scenarios.append(with_overrides(base, values, where="--grid"))
+        try:
+            scenarios.append((i, with_overrides(base, values, where="--grid")))
+        except ConfigError as err:  # one bad combination does not sink the sweep
+            invalid[i] = str(err).replace("\n", "; ")
+    if not scenarios:
+        raise ConfigError(
+            f"every combination is invalid; first: {next(iter(invalid.values()))}", where="--grid"
+        )
     if sys.stderr.isatty():
         print(f"sweep: {len(scenarios)} scenarios × {base.steps} steps as one batch", file=sys.stderr)
-    result = simulate(scenarios)
+    result = simulate([sc for _, sc in scenarios])
+    by_index = dict(zip((i for i, _ in scenarios), result.metrics, strict=True))
     rows = []
-    for combo, metrics in zip(combos, result.metrics, strict=True):
-        row = dict(zip(keys, combo, strict=True))
-        row.update(metrics.as_dict())
+    for i, combo in enumerate(combos):
+        row: dict[str, Any] = dict(zip(keys, combo, strict=True))
+        if i in by_index:
+            row.update(by_index[i].as_dict())
+            row["error"] = ""
+        else:
+            row.update(scenario=f"{base.name}#{i}", passed=False, error=invalid[i])
         rows.append(row)
     columns = list(dict.fromkeys(k for row in rows for k in row))
     with open(args.out, "w", newline="", encoding="utf-8") as f:
@@ -103,11 +116,19 @@ def run(args: argparse.Namespace) -> int:
         for row in rows:
             w.writerow({k: _cell(v) for k, v in row.items()})
     passed = sum(1 for m in result.metrics if m.passed)
-    summary = {"scenarios": len(rows), "passed": passed, "pass_rate": passed / len(rows), "out": args.out}
+    summary = {
+        "scenarios": len(rows),
+        "passed": passed,
+        "invalid": len(invalid),
+        "pass_rate": passed / len(rows),
+        "out": args.out,
+    }
     if args.json:
         json.dump(summary, sys.stdout, indent=2)
         print()
     else:
+        for i, why in invalid.items():
+            print(f"scenario #{i} not run: {why}")
         print(f"{passed}/{len(rows)} scenarios pass ({100.0 * passed / len(rows):.0f}%); wrote {args.out}")
     return 0
 

@@ -1,0 +1,104 @@
+"""`graspbridge simulate` and `sweep` end to end: table, JSON, trajectory log, sweep CSV, bad input."""
+
+import csv
+import itertools
+import json
+
+from bridge.cli import main
+from sim.csvlog import read_csv_log
+from sim.names import JOINTS, PARTICLES
+from sim.trajectory import COLUMNS
+
+
+def test_simulate_json_reports_the_five_questions(capsys):
+    assert main(["simulate", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    m = out["metrics"]
+    for key in (
+        "aim_error_deg",
+        "palm_speed_after_contact",
+        "max_penetration",
+        "fingers_in_contact",
+        "joints_at_limit",
+        "pass_through",
+        "drift",
+        "object_rise",
+        "palm_rise",
+        "grasped",
+    ):
+        assert key in m
+    assert out["scenario"]["name"] == "default"
+
+
+def test_simulate_table(capsys):
+    assert main(["simulate", "--scenario", "heavy_object"]) == 0
+    out = capsys.readouterr().out
+    assert "scenario: heavy_object" in out and "aim error" in out
+
+
+def test_trajectory_log_has_a_row_per_step_and_a_sidecar(tmp_path):
+    path = tmp_path / "traj.csv"
+    assert main(["simulate", "--log", str(path), "--set", "duration=1.0"]) == 0
+    log = read_csv_log(path)
+    assert log.columns == list(COLUMNS)
+    assert log.columns[:2] == ["t", "phase"] and log.columns[2:27] == list(JOINTS)
+    assert f"{PARTICLES[-1]}.z" in log.columns and "palm.contact" in log.columns
+    assert len(log.rows) == 100
+    assert log.meta["dt"] == 0.01 and log.meta["gravity"] is True
+    assert log.meta["particles"]["object"]["radius"] == 0.04
+    assert set(log.meta["particles"]) == set(PARTICLES)
+    t = log.floats("t")
+    assert all(b > a for a, b in itertools.pairwise(t))
+
+
+def test_sweep_writes_one_row_per_combination_and_keeps_going_past_invalid_ones(tmp_path, capsys):
+    out = tmp_path / "sweep.csv"
+    code = main(
+        [
+            "sweep",
+            "--grid",
+            "object.radius=0.03,0.05",
+            "--grid",
+            "object.mass=0.5,2",
+            "--set",
+            "duration=3",
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0
+    rows = list(csv.DictReader(out.open()))
+    assert len(rows) == 4
+    assert [r["object.radius"] for r in rows] == ["0.03", "0.03", "0.05", "0.05"]
+    bad = [r for r in rows if r["error"]]
+    assert len(bad) == 2 and all("below the ground" in r["error"] for r in bad)
+    text = capsys.readouterr().out
+    assert "scenarios pass" in text and "not run" in text
+
+
+def test_sweep_of_vectors(tmp_path, capsys):
+    out = tmp_path / "s.csv"
+    assert (
+        main(
+            [
+                "sweep",
+                "--grid",
+                "object.position=[0,0.04,0.3],[0.05,0.04,0.3]",
+                "--set",
+                "duration=3",
+                "--out",
+                str(out),
+                "--json",
+            ]
+        )
+        == 0
+    )
+    assert json.loads(capsys.readouterr().out)["scenarios"] == 2
+
+
+def test_bad_input_is_exit_2_with_one_line(capsys):
+    assert main(["simulate", "--set", "object.mass=-1"]) == 2
+    err = capsys.readouterr().err
+    assert err == "graspbridge: error: --set: object.mass: must be > 0, got -1.0\n"
+    assert main(["sweep", "--grid", "object.mass"]) == 2
+    assert "--grid" in capsys.readouterr().err
