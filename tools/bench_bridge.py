@@ -2,6 +2,7 @@
 """Benchmark one bus cycle (sync write of N goals + read of N present positions) per protocol.
 
     tools/bench_bridge.py [--protocol P] [--servos N] [--cycles K] [--port PORT] [--json]
+                          [--wire-timing [--return-delay-us US]]
 
 For each protocol (default: all four) it prints the median time per cycle and the bytes on the wire
 per cycle next to the protocol's minimum for that transaction (protocols.md §5; sync write + sync
@@ -10,7 +11,12 @@ a child process so it does not share the GIL with the bus being measured (--in-p
 thread). With --port it runs against any port that answers as servos 1..N (a real bus or an
 emulator started elsewhere); --port needs exactly one --protocol. --json prints one JSON object.
 
-Targets: bytes equal to the minimum; under 1 ms per cycle over a pty (no wire timing).
+With --wire-timing the emulator delays every byte by its time on the wire at the baud and every reply
+by the servos' return delay (--return-delay-us, default 0 as LeRobot configures it); the table then
+shows the achieved cycle rate next to the wire-limited maximum (protocols.md §5) and their ratio.
+
+Targets: bytes equal to the minimum; under 1 ms per cycle over a pty (no wire timing); with wire
+timing at 1 Mbaud and 25 servos on dynamixel2 and feetech-sts, at least 90 % of the wire maximum.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from bridge.buses.registry import create_bus
 from bridge.errors import BridgeError
 from bridge.servo_models import get_model
-from bridge.wire.sizes import cycle_bytes
+from bridge.wire.sizes import cycle_bytes, max_cycle_rate_hz
 
 PROTOCOLS = ("dynamixel2", "dynamixel1", "feetech-sts", "feetech-scs")
 DEFAULT_MODEL = {
@@ -43,7 +49,7 @@ DEFAULT_MODEL = {
 _CHILD = """
 import sys
 from bridge.emulator import Emulator, EmulatedServoSpec
-specs = [EmulatedServoSpec(i, {model!r}) for i in range(1, {n} + 1)]
+specs = [EmulatedServoSpec(i, {model!r}, registers={registers!r}) for i in range(1, {n} + 1)]
 with Emulator(specs, {protocol!r}, wire_timing={wire_timing!r}) as emu:
     print(emu.port, flush=True)
     sys.stdin.read()
@@ -52,20 +58,28 @@ with Emulator(specs, {protocol!r}, wire_timing={wire_timing!r}) as emu:
 
 @contextlib.contextmanager
 def emulated_port(
-    protocol: str, n: int, model: str, *, in_process: bool = False, wire_timing: bool = False
+    protocol: str,
+    n: int,
+    model: str,
+    *,
+    in_process: bool = False,
+    wire_timing: bool = False,
+    return_delay_us: int = 0,
 ) -> Iterator[str]:
     """An emulator answering as servos 1..n of ``model``; yields its pty path.
 
-    ``wire_timing`` is passed to the emulator (bytes and return delays take their wire time).
+    ``wire_timing`` is passed to the emulator (bytes and return delays take their wire time);
+    ``return_delay_us`` sets each servo's Return Delay Time register (unit 2 µs).
     """
+    registers = {"return_delay_time": int(return_delay_us) // 2}
     if in_process:
         from bridge.emulator import EmulatedServoSpec, Emulator
 
-        specs = [EmulatedServoSpec(i, model) for i in range(1, n + 1)]
+        specs = [EmulatedServoSpec(i, model, registers=registers) for i in range(1, n + 1)]
         with Emulator(specs, protocol, wire_timing=wire_timing) as emu:
             yield emu.port
         return
-    code = _CHILD.format(model=model, n=n, protocol=protocol, wire_timing=wire_timing)
+    code = _CHILD.format(model=model, n=n, protocol=protocol, wire_timing=wire_timing, registers=registers)
     root = str(Path(__file__).resolve().parent.parent)
     child = subprocess.Popen(
         [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=root
@@ -85,7 +99,14 @@ def emulated_port(
 
 
 def bench(
-    protocol: str, port: str, n: int, cycles: int, *, baud: int = 1_000_000, model: str | None = None
+    protocol: str,
+    port: str,
+    n: int,
+    cycles: int,
+    *,
+    baud: int = 1_000_000,
+    model: str | None = None,
+    return_delay_us: int = 0,
 ) -> dict:
     """Run ``cycles`` cycles on servos 1..n and measure them.
 
@@ -113,13 +134,19 @@ def bench(
         retries = bus.stats.retries
     minimum = cycle_bytes(protocol, n)
     per_cycle = moved / cycles
+    median_s = statistics.median(times)
+    wire_max = max_cycle_rate_hz(protocol, n, baud, return_delay_us * 1e-6)
     return {
         "protocol": protocol,
         "port": port,
         "servos": n,
         "model": model,
         "cycles": cycles,
-        "median_ms": 1000 * statistics.median(times),
+        "median_ms": 1000 * median_s,
+        "achieved_hz": 1.0 / median_s,
+        "wire_max_hz": wire_max,
+        "fraction_of_wire_max": (1.0 / median_s) / wire_max,
+        "return_delay_us": return_delay_us,
         "p90_ms": 1000 * sorted(times)[int(0.9 * (len(times) - 1))],
         "bytes_per_cycle": per_cycle,
         "min_bytes_per_cycle": minimum,
@@ -129,11 +156,13 @@ def bench(
     }
 
 
-def _table(results: list[dict]) -> str:
+def _table(results: list[dict], wire_timing: bool = False) -> str:
     head = (
         f"{'protocol':<12} {'N':>3} {'cycles':>6} {'median ms':>9} {'p90 ms':>7} "
         f"{'bytes/cycle':>11} {'minimum':>7}"
     )
+    if wire_timing:
+        head += f" {'Hz':>7} {'wire max':>8} {'of max':>6}"
     lines = [head, "-" * len(head)]
     for r in results:
         mark = "" if r["bytes_ok"] else "  <- not the minimum"
@@ -141,7 +170,13 @@ def _table(results: list[dict]) -> str:
             mark += f"  ({r['failed_reads']} failed reads)"
         lines.append(
             f"{r['protocol']:<12} {r['servos']:>3} {r['cycles']:>6} {r['median_ms']:>9.3f} "
-            f"{r['p90_ms']:>7.3f} {r['bytes_per_cycle']:>11.1f} {r['min_bytes_per_cycle']:>7}{mark}"
+            f"{r['p90_ms']:>7.3f} {r['bytes_per_cycle']:>11.1f} {r['min_bytes_per_cycle']:>7}"
+            + (
+                f" {r['achieved_hz']:>7.1f} {r['wire_max_hz']:>8.1f} {100 * r['fraction_of_wire_max']:>5.1f}%"
+                if wire_timing
+                else ""
+            )
+            + mark
         )
     return "\n".join(lines)
 
@@ -159,6 +194,14 @@ def main(argv: list[str] | None = None, out: Callable[[str], object] = print) ->
     parser.add_argument("--baud", type=int, default=1_000_000)
     parser.add_argument("--model", help="servo model (default: the protocol's usual one)")
     parser.add_argument("--in-process", action="store_true", help="run the emulator in a thread")
+    parser.add_argument(
+        "--wire-timing",
+        action="store_true",
+        help="the emulator takes each byte's wire time and each reply's return delay",
+    )
+    parser.add_argument(
+        "--return-delay-us", type=int, default=0, help="servo return delay with --wire-timing (µs, default 0)"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     protocols = args.protocol or list(PROTOCOLS)
@@ -170,20 +213,35 @@ def main(argv: list[str] | None = None, out: Callable[[str], object] = print) ->
     try:
         for protocol in protocols:
             model = args.model or DEFAULT_MODEL[protocol]
+            kw = {"baud": args.baud, "model": model, "return_delay_us": args.return_delay_us}
             if args.port:
-                results.append(
-                    bench(protocol, args.port, args.servos, args.cycles, baud=args.baud, model=model)
-                )
+                results.append(bench(protocol, args.port, args.servos, args.cycles, **kw))
                 continue
-            with emulated_port(protocol, args.servos, model, in_process=args.in_process) as port:
-                results.append(bench(protocol, port, args.servos, args.cycles, baud=args.baud, model=model))
+            with emulated_port(
+                protocol,
+                args.servos,
+                model,
+                in_process=args.in_process,
+                wire_timing=args.wire_timing,
+                return_delay_us=args.return_delay_us,
+            ) as port:
+                results.append(bench(protocol, port, args.servos, args.cycles, **kw))
     except BridgeError as err:
         print(f"bench_bridge: {err}", file=sys.stderr)
         return 2
     if args.json:
-        out(json.dumps({"servos": args.servos, "cycles": args.cycles, "results": results}))
+        out(
+            json.dumps(
+                {
+                    "servos": args.servos,
+                    "cycles": args.cycles,
+                    "wire_timing": args.wire_timing,
+                    "results": results,
+                }
+            )
+        )
     else:
-        out(_table(results))
+        out(_table(results, args.wire_timing))
     return 0 if all(r["bytes_ok"] and not r["failed_reads"] for r in results) else 1
 
 
