@@ -35,65 +35,73 @@ from .kinematics import euler_to_matrix
 _ANTIPARALLEL = 1e-9
 _NO_UP = 1e-6
 _NO_TARGET = 1e-9
+_NEGLIGIBLE = 1e-12  # rad: a turn this small is skipped (the frame is left exactly as it is)
 _LEVEL = 1e-9  # m: the object counts as level with the palm in y (or x) for Algorithm 4
+
+# Vectors are component-first, (3, n): rows x, y, z. A rotation is (3, 3, n): [i, j] = R_ij.
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of ``(..., 3)`` arrays (explicit; np.cross is slow on small arrays)."""
+    """Cross product over axis 0 of component-first arrays (broadcasting the rest)."""
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
     return out
 
 
 def rotate_about(rot: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """``Rodrigues(axis, angle) @ rot``: turn the frame ``rot`` (B, 3, 3) about unit ``axis`` (B, 3)
-    (world) by ``angle`` (B,) rad, right-handed."""
-    c = np.cos(angle)[:, None, None]
-    s = np.sin(angle)[:, None, None]
-    k = axis[:, :, None]  # (B, 3, 1): broadcast over the three columns of rot
-    k_dot = (axis[:, :, None] * rot).sum(axis=1, keepdims=True)  # (B, 1, 3): k · column
-    k_cross = _cross(np.swapaxes(k, 1, 2), np.swapaxes(rot, 1, 2))  # (B, 3 columns, 3)
-    return c * rot + s * np.swapaxes(k_cross, 1, 2) + (1.0 - c) * k * k_dot
+    """``Rodrigues(axis, angle) @ R``: turn the frames ``rot`` (3, 3, n) about unit ``axis`` (3, n)
+    (world) by ``angle`` (n,) rad, right-handed."""
+    c, s = np.cos(angle), np.sin(angle)
+    k = axis[:, None, :]  # (3, 1, n): broadcast over the columns of R
+    k_dot = (k * rot).sum(axis=0)  # (3 columns, n): k · column
+    return c * rot + s * _cross(k, rot) + (1.0 - c) * k * k_dot
 
 
 def aim_error(rot: np.ndarray, palm: np.ndarray, obj: np.ndarray) -> np.ndarray:
-    """``(B,)`` rad: angle between the palm's forward axis and the direction to the object."""
-    f = rot[:, :, 2]
-    d = obj - palm
+    """``(B,)`` rad: angle between the palm's forward axis and the direction to the object.
+    ``rot``: ``(B, 3, 3)``; ``palm``, ``obj``: ``(B, 3)`` (the State's layout)."""
+    f = rot[:, :, 2].T
+    d = (obj - palm).T
     cross = _cross(f, d)
-    return np.arctan2(np.sqrt((cross * cross).sum(axis=-1)), (f * d).sum(axis=-1))
+    return np.arctan2(np.sqrt((cross * cross).sum(axis=0)), (f * d).sum(axis=0))
 
 
-def aim_step(rot: np.ndarray, palm: np.ndarray, obj: np.ndarray, max_angle: np.ndarray) -> np.ndarray:
-    """One ``rotation: aim`` update: new palm rotation ``(B, 3, 3)``.
+def aim_step(
+    rot: np.ndarray, palm: np.ndarray, obj: np.ndarray, max_angle: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """One ``rotation: aim`` update, component-first: ``(new rotation (3, 3, n), changed (n,) bool)``.
 
-    ``rot``: ``(B, 3, 3)``; ``palm``, ``obj``: ``(B, 3)`` m; ``max_angle``: ``(B,)`` rad this step
+    ``rot``: ``(3, 3, n)``; ``palm``, ``obj``: ``(3, n)`` m; ``max_angle``: ``(n,)`` rad this step
     (aim_rate·dt; 0 leaves a scenario's palm alone).
     """
-    f = rot[:, :, 2]
+    f = rot[:, 2]
     d = obj - palm
-    dist = np.sqrt((d * d).sum(axis=-1))
-    d = d / np.maximum(dist, _NO_TARGET)[:, None]
+    dist = np.sqrt((d * d).sum(axis=0))
+    d = d / np.maximum(dist, _NO_TARGET)
     cross = _cross(f, d)
-    sin_t = np.sqrt((cross * cross).sum(axis=-1))
-    cos_t = (f * d).sum(axis=-1)
-    theta = np.arctan2(sin_t, cos_t)
+    sin_t = np.sqrt((cross * cross).sum(axis=0))
+    cos_t = (f * d).sum(axis=0)
     flip = sin_t < _ANTIPARALLEL
-    axis = np.where(flip[:, None], rot[:, :, 1], cross / np.where(flip, 1.0, sin_t)[:, None])
-    turn = np.where((dist > _NO_TARGET) & ~(flip & (cos_t > 0)), np.minimum(theta, max_angle), 0.0)
-    rot = rotate_about(rot, axis, turn)
+    axis = np.where(flip, rot[:, 1], cross / np.where(flip, 1.0, sin_t))
+    turn = np.minimum(np.arctan2(sin_t, cos_t), max_angle)
+    turn = np.where((dist > _NO_TARGET) & (turn > _NEGLIGIBLE) & ~(flip & (cos_t > 0.0)), turn, 0.0)
+    turned = turn > 0.0
+    if turned.any():
+        rot = rotate_about(rot, axis, turn)
+        f = rot[:, 2]
     # roll: the palm's +y toward world up, projected onto the plane ⟂ forward
-    f = rot[:, :, 2]
-    up = np.zeros_like(f)
-    up[:, 1] = 1.0
-    proj = up - f[:, 1, None] * f
-    norm = np.sqrt((proj * proj).sum(axis=-1))
-    y = rot[:, :, 1]
-    beta = np.arctan2((_cross(y, proj) * f).sum(axis=-1), (y * proj).sum(axis=-1))
-    roll = np.where(norm > _NO_UP, np.clip(beta, -max_angle, max_angle), 0.0)
-    return rotate_about(rot, f, roll)
+    proj = -f[1] * f
+    proj[1] += 1.0
+    y = rot[:, 1]
+    beta = np.arctan2((_cross(y, proj) * f).sum(axis=0), (y * proj).sum(axis=0))
+    roll = np.clip(beta, -max_angle, max_angle)
+    roll = np.where((np.sqrt((proj * proj).sum(axis=0)) > _NO_UP) & (np.abs(roll) > _NEGLIGIBLE), roll, 0.0)
+    rolled = roll != 0.0
+    if rolled.any():
+        rot = rotate_about(rot, f, roll)
+    return rot, turned | rolled
 
 
 def paper_step(
@@ -103,19 +111,18 @@ def paper_step(
     obj: np.ndarray,
     step_angle: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One ``rotation: paper`` (Algorithm 4) update: new Euler angles ``(B, 3)`` and rotation ``(B, 3, 3)``.
+    """One ``rotation: paper`` (Algorithm 4) update: new Euler angles ``(n, 3)`` and rotation
+    ``(3, 3, n)``.
 
-    ``euler``: ``(B, 3)`` [palm_rx, palm_ry, palm_rz] rad; ``start_forward``: ``(B, 3)`` the hand's
-    forward vector at t = 0; ``palm``, ``obj``: ``(B, 3)``; ``step_angle``: ``(B,)`` rad (0: no change).
+    ``euler``: ``(n, 3)`` [palm_rx, palm_ry, palm_rz] rad; ``start_forward``: ``(3, n)`` the hand's
+    forward vector at t = 0; ``palm``, ``obj``: ``(3, n)``; ``step_angle``: ``(n,)`` rad (0: no change).
     """
     b = obj - palm
     cross = _cross(start_forward, b)
-    theta = np.arctan2(np.sqrt((cross * cross).sum(axis=-1)), (start_forward * b).sum(axis=-1))
-    dy = obj[:, 1] - palm[:, 1]
-    dx = obj[:, 0] - palm[:, 0]
-    sign = np.stack([np.sign(-dy), np.sign(dx)], axis=-1)  # below -> +rx; larger x -> +ry
-    sign = np.where(np.abs(np.stack([dy, dx], axis=-1)) < _LEVEL, 0.0, sign)
+    theta = np.arctan2(np.sqrt((cross * cross).sum(axis=0)), (start_forward * b).sum(axis=0))
+    toward = np.stack([-b[1], b[0]], axis=-1)  # below -> +rx; larger x -> +ry
+    sign = np.where(np.abs(toward) < _LEVEL, 0.0, np.sign(toward))
     left = np.maximum(theta[:, None] - np.abs(euler[:, :2]), 0.0)
     out = euler.copy()
     out[:, :2] += sign * np.minimum(step_angle[:, None], left)
-    return out, euler_to_matrix(out)
+    return out, euler_to_matrix(out).transpose(1, 2, 0)

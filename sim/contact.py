@@ -27,25 +27,23 @@ _FRONT = slice(OPPOSING.min(), N_HAND)
 assert list(THUMB) == [1, 2] and list(OPPOSING) == list(range(3, N_HAND))
 
 
-def may_reach(model, vel: np.ndarray, gap: np.ndarray) -> np.ndarray:
-    """``(B,)`` bool: the object could reach a hand sphere within two steps (a cheap bound on where
-    :func:`cancel_into_hand` can act: relative speed ≤ |v_object| + max |v_hand sphere|)."""
-    speed = np.sqrt((vel * vel).sum(axis=-1))
-    bound = (speed[:, OBJECT_INDEX] + speed[:, :N_HAND].max(axis=1)) * 2.0 * model.dt
-    return gap.min(axis=1) < bound + model.eps.max(axis=1)
+def gaps_components(model, pos: np.ndarray) -> np.ndarray:
+    """Surface gaps ``(B, 15)`` (m) of the hand particles to the object; ``pos``: ``(3, B, 16)``."""
+    diff = pos[:, :, :N_HAND] - pos[:, :, OBJECT_INDEX, None]
+    return np.sqrt((diff * diff).sum(axis=0)) - model.reach
 
 
 def gaps(model, pos: np.ndarray) -> np.ndarray:
     """Surface gaps ``(B, 15)`` (m) of the hand particles to the object; ``pos``: ``(B, 16, 3)``."""
-    diff = pos[:, :N_HAND] - pos[:, OBJECT_INDEX, None]
-    dist = np.sqrt((diff * diff).sum(axis=-1))
-    return dist - model.radius[:, :N_HAND] - model.radius[:, OBJECT_INDEX, None]
+    return gaps_components(model, np.asarray(pos).transpose(2, 0, 1))
 
 
 def contact_flags(model, gap: np.ndarray) -> np.ndarray:
     """``(B, 16)`` bool: hand particle within its epsilon; the last column (object): any of them."""
-    hand = gap < model.eps
-    return np.concatenate([hand, hand.any(axis=1, keepdims=True)], axis=1)
+    out = np.empty((gap.shape[0], N_HAND + 1), dtype=bool)
+    np.less(gap, model.eps, out=out[:, :N_HAND])
+    out[:, N_HAND] = out[:, :N_HAND].any(axis=1)
+    return out
 
 
 def held(collided: np.ndarray) -> np.ndarray:
@@ -54,19 +52,29 @@ def held(collided: np.ndarray) -> np.ndarray:
     return collided[:, _BACK].any(axis=1) & collided[:, _FRONT].any(axis=1)
 
 
+def may_reach(model, v_palm: np.ndarray, v_obj: np.ndarray, gap: np.ndarray) -> np.ndarray:
+    """``(B,)`` bool: the object could reach a hand sphere within two steps, so
+    :func:`cancel_into_hand` may act. ``v_palm``, ``v_obj``: ``(3, B)``; bound on the relative speed:
+    |v_object| + |v_palm| + ``model.speed_bound`` (phalanges turning about the palm)."""
+    speed = np.sqrt((v_obj * v_obj).sum(axis=0)) + np.sqrt((v_palm * v_palm).sum(axis=0)) + model.speed_bound
+    return gap.min(axis=1) < speed * (2.0 * model.dt) + model.eps_max
+
+
 def cancel_into_hand(
-    model,
     pos: np.ndarray,
     vel: np.ndarray,
     gap: np.ndarray,
     obj_force: np.ndarray,
     palm_vel_next: np.ndarray,
+    mass: np.ndarray,
+    dt: np.ndarray,
 ) -> np.ndarray:
-    """Force ``(B, 3)`` (N) on the object that cancels its velocity into touching hand spheres.
+    """Force ``(3, n)`` (N) on the object that cancels its velocity into hand spheres.
 
-    ``pos``, ``vel``: ``(B, 16, 3)`` this step's positions and velocities; ``gap``: ``(B, 15)``;
-    ``obj_force``: ``(B, 3)`` the object's other forces this step;
-    ``palm_vel_next``: ``(B, 3)`` the palm's velocity after this step (all hand spheres move with it).
+    Component-first arrays: ``pos``, ``vel``: ``(3, n, 16)`` this step's positions and velocities;
+    ``gap``: ``(n, 15)``; ``obj_force``: ``(3, n)`` the object's other forces this step;
+    ``palm_vel_next``: ``(3, n)`` the palm's velocity after this step (all hand spheres move with it);
+    ``mass``: ``(n,)`` object mass (kg); ``dt``: ``(n,)`` s.
 
     This step's moves are already fixed by explicit Euler (old velocities), so the contact acts on the
     next move: with ``g'`` the gap after this step's move, ``v'`` the object's velocity after it and
@@ -74,12 +82,10 @@ def cancel_into_hand(
     object's), the part of u that would close more than the gap is removed:
     ``ΔF = −m · min(0, u + max(g', 0)/dt) · n_i / dt``. It only ever pushes the object out.
     """
-    m = model.mass[:, OBJECT_INDEX, None]
-    dt = model.dt[:, None]
-    normal = pos[:, OBJECT_INDEX, None] - pos[:, :N_HAND]
-    normal = normal / np.maximum(np.sqrt((normal * normal).sum(axis=-1, keepdims=True)), 1e-12)
-    gap_next = gap + ((vel[:, OBJECT_INDEX, None] - vel[:, :N_HAND]) * normal).sum(axis=-1) * dt
-    v_pred = vel[:, OBJECT_INDEX] + obj_force * dt / m
-    rel = ((v_pred - palm_vel_next)[:, None, :] * normal).sum(axis=-1)
-    into = np.minimum(rel + np.maximum(gap_next, 0.0) / dt, 0.0)
-    return -(m / dt) * (into[..., None] * normal).sum(axis=1)
+    normal = pos[:, :, OBJECT_INDEX, None] - pos[:, :, :N_HAND]  # (3, n, 15)
+    normal /= np.maximum(np.sqrt((normal * normal).sum(axis=0)), 1e-12)
+    gap_next = gap + ((vel[:, :, OBJECT_INDEX, None] - vel[:, :, :N_HAND]) * normal).sum(axis=0) * dt[:, None]
+    v_pred = vel[:, :, OBJECT_INDEX] + obj_force * (dt / mass)
+    rel = ((v_pred - palm_vel_next)[:, :, None] * normal).sum(axis=0)
+    into = np.minimum(rel + np.maximum(gap_next, 0.0) / dt[:, None], 0.0)  # (n, 15)
+    return -(mass / dt) * (into * normal).sum(axis=2)

@@ -26,25 +26,48 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kinematics import ABDUCTION_INDEX, FLEXION_INDEX, finger_frames
+from .kinematics import (
+    FLEXION_INDEX,
+    abduction,
+    flexion_levels,
+    frame_columns,
+    levels_to_hand,
+    planar_from,
+    with_flexion_levels,
+)
 
 _VALID = FLEXION_INDEX >= 0  # (5, 3) slots that are real phalanges / flexion joints
-_VALID_FLAT = _VALID.reshape(-1)
-# Flexion slot -> column of the 19 finger joints (0 for the missing slot; masked).
-_FLEX_COL = np.maximum(FLEXION_INDEX, 0)
-_FLEX_COL_VALID = FLEXION_INDEX[_VALID]  # (14,) in slot order == kinematics.FLEXION_JOINTS order
-# Slot -> hand particle index (1..14); the missing slot points at the palm (masked).
-_PARTICLE_OF_SLOT = np.zeros(15, dtype=np.int64)
-_PARTICLE_OF_SLOT[_VALID_FLAT] = np.arange(1, 15)
-# For level k, the spheres of joint k's subtree: slots (f, s) with s >= k.
-_SUBTREE = [(np.arange(3) >= k)[None, :] & _VALID for k in range(3)]
+_FLEX_COL_VALID = FLEXION_INDEX[_VALID]  # (14,) columns of the 19 finger joints, slot order
 _TWO_PI = 2.0 * np.pi
 _LIMIT_TOL = 1e-9
+# A sphere within _TOUCH_TOL (1 µm, in Model.touch2_lf) of the surface counts as touching: at an exact
+# touch the entry angle is ~0 and rounding (acos near 1) could put it just below 0, a full turn away.
 
 
-def slot_flexion(finger_q: np.ndarray) -> np.ndarray:
-    """``(B, 19)`` finger joints -> ``(B, 5, 3)`` flexion per (finger, phalanx) slot (0 where missing)."""
-    return np.where(_VALID, finger_q[:, _FLEX_COL], 0.0)
+def _rows(rows):
+    return slice(None) if rows is None else rows
+
+
+def done_levels(model, collided: np.ndarray, finger_q: np.ndarray, rows=None) -> np.ndarray:
+    """Level-first ``(3, n, 5)`` bool: the flexion joint (level, finger) has finished closing — a
+    phalanx of its subtree is in contact, or it is at its upper limit (the thumb's missing distal:
+    True). ``collided``: ``(n, 16)``; ``finger_q``: ``(n, 19)``; ``rows``: their batch rows."""
+    n = collided.shape[0]
+    sub = np.zeros((3, n, 5), dtype=bool)
+    four = collided[:, 3:15].reshape(n, 4, 3)  # index..pinky, levels
+    sub[2, :, 1:] = four[:, :, 2]
+    np.logical_or(four[:, :, 1], sub[2, :, 1:], out=sub[1, :, 1:])
+    sub[1, :, 0] = collided[:, 2]
+    np.logical_or(four[:, :, 0], sub[1, :, 1:], out=sub[0, :, 1:])
+    np.logical_or(collided[:, 1], sub[1, :, 0], out=sub[0, :, 0])
+    sub |= flexion_levels(finger_q) >= model.upper_lf[:, _rows(rows)] - _LIMIT_TOL
+    return sub
+
+
+def joints_done(model, collided: np.ndarray, finger_q: np.ndarray) -> np.ndarray:
+    """``(B, 14)`` bool in kinematics.FLEXION_JOINTS order: see :func:`done_levels`."""
+    d = done_levels(model, collided, finger_q).transpose(1, 2, 0).reshape(-1, 15)
+    return np.concatenate([d[:, 0:2], d[:, 3:15]], axis=1)
 
 
 def at_limit(model, finger_q: np.ndarray) -> np.ndarray:
@@ -52,68 +75,78 @@ def at_limit(model, finger_q: np.ndarray) -> np.ndarray:
     return finger_q[:, _FLEX_COL_VALID] >= model.joint_max[:, _FLEX_COL_VALID] - _LIMIT_TOL
 
 
-def joints_done(model, collided: np.ndarray, finger_q: np.ndarray) -> np.ndarray:
-    """``(B, 14)`` bool: flexion joint finished closing — a phalanx of its subtree is in contact, or it
-    is at its limit. ``collided``: ``(B, 16)`` contact flags."""
-    c = (collided[:, _PARTICLE_OF_SLOT] & _VALID_FLAT).reshape(-1, 5, 3)
-    sub2 = c[..., 2]
-    sub1 = c[..., 1] | sub2
-    sub0 = c[..., 0] | sub1
-    subtree = np.stack([sub0, sub1, sub2], axis=-1).reshape(-1, 15)[:, _VALID_FLAT]
-    return subtree | at_limit(model, finger_q)
-
-
 def close_fingers(
-    model, finger_q: np.ndarray, done: np.ndarray, obj_local: np.ndarray, active: np.ndarray
-) -> np.ndarray:
-    """One closing step: new ``(B, 19)`` finger joints.
+    model, finger_q: np.ndarray, done: np.ndarray, obj_local: np.ndarray, rows=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """One closing step for n scenarios: new ``(n, 19)`` finger joints and the new hand particle
+    positions in the palm frame, component-first ``(3, n, 15)``.
 
-    ``done``: ``(B, 14)`` joints that must not move (from :func:`joints_done`); ``obj_local``:
-    ``(B, 3)`` the object centre in the palm frame (m); ``active``: ``(B,)`` scenarios that close.
+    ``finger_q``: ``(n, 19)``; ``done``: ``(3, n, 5)`` from :func:`done_levels` (those joints do not
+    move); ``obj_local``: ``(3, n)`` the object centre in the palm frame (m); ``rows``: their batch rows.
+
+    Each sweep is first tested cheaply: the minimum of d²(δ) over [0, Δ] is at an end or, when the
+    derivative changes sign inside, A − √(B² + C²). Only spheres that can touch within the step get the
+    exact entry angle (atan2, acos). Between levels the bone directions are turned by the chosen step
+    (cos/sin of the step, not of every angle again).
     """
-    delta = (model.finger_rate * model.dt)[:, None]
-    frames = finger_frames(model.base_rotation, finger_q[:, ABDUCTION_INDEX])  # (B, 5, 3, 3)
-    rel = obj_local[:, None, :] - model.base  # (B, 5, 3)
-    coords = (rel[:, :, None, :] @ frames)[:, :, 0, :]  # (B, 5, 3): x, a, b in the finger's frame
-    xo2 = coords[..., 0, None] ** 2
-    ao, bo = coords[..., 1], coords[..., 2]
-    reach = model.slot_radius + model.object_radius[:, None, None]
-    d2 = reach * reach  # (B, 5, 3)
-    flex = slot_flexion(finger_q)
-    done_slot = np.ones((finger_q.shape[0], 15), dtype=bool)
-    done_slot[:, _VALID_FLAT] = done
-    moving = active[:, None, None] & ~done_slot.reshape(-1, 5, 3)
-    upper = np.where(_VALID, model.joint_max[:, _FLEX_COL], 0.0)
-    mp, mj = model.planar_particle, model.planar_joint
+    sel = _rows(rows)
+    n = finger_q.shape[0]
+    delta = model.finger_step[sel][:, None]  # (n, 1) rad
+    cos_d, sin_d = model.finger_step_cos[sel][:, None], model.finger_step_sin[sel][:, None]
+    fx, fy, fz = frame_columns(model, abduction(finger_q), rows)  # (3, n, 5) each
+    rel = obj_local[:, :, None] - model.base_c[:, sel]  # (3, n, 5)
+    xo = (rel * fx).sum(axis=0)  # the object in each finger's frame: off-plane distance,
+    ao = (rel * fy).sum(axis=0)  # and in-plane coordinates (n, 5)
+    bo = (rel * fz).sum(axis=0)
+    base_d2 = xo * xo
+    d2, touch2 = model.reach2_lf[:, sel], model.touch2_lf[:, sel]
+    length, ell, upper = model.length_lf[:, sel], model.ell_lf[:, sel], model.upper_lf[:, sel]
+    flex = flexion_levels(finger_q)
+    phi = np.cumsum(flex, axis=0)
+    c, s = np.cos(phi), np.sin(phi)
+    moving = ~done
+    levels = moving.reshape(3, -1).any(axis=1).tolist()
     for k in range(3):
-        if not moving[..., k].any():
+        if not levels[k]:
             continue
-        phi = np.cumsum(flex, axis=-1)
-        c, s = np.cos(phi), np.sin(phi)
-        pa = (mp @ c[..., None])[..., 0]  # sphere centres, in-plane (B, 5, 3)
-        pb = (mp @ s[..., None])[..., 0]
-        ja = (mj[..., k, :] * c).sum(axis=-1)  # joint k, in-plane (B, 5)
-        jb = (mj[..., k, :] * s).sum(axis=-1)
-        va, vb = pa - ja[..., None], pb - jb[..., None]
-        wa, wb = (ja - ao)[..., None], (jb - bo)[..., None]
-        a_ = xo2 + wa * wa + wb * wb + va * va + vb * vb
+        ja, jb, pa, pb = planar_from(c, s, length, ell)
+        va, vb = pa[k:] - ja[k], pb[k:] - jb[k]  # the subtree's spheres relative to joint k
+        wa, wb = ja[k] - ao, jb[k] - bo  # joint k relative to the object (in-plane)
+        a_ = (base_d2 + wa * wa + wb * wb) + (va * va + vb * vb)
         b_ = 2.0 * (wa * va + wb * vb)
         c_ = 2.0 * (wb * va - wa * vb)
+        start = a_ + b_  # d²(0)
+        end = a_ + b_ * cos_d + c_ * sin_d  # d²(Δ)
+        low = np.minimum(start, end)
+        dip = (c_ < 0.0) & (c_ * cos_d - b_ * sin_d > 0.0)  # derivative changes sign inside [0, Δ]
         amp = np.sqrt(b_ * b_ + c_ * c_)
-        kappa = (d2 - a_) / np.maximum(amp, 1e-300)
-        entry = np.mod(np.arctan2(c_, b_) + np.arccos(np.clip(kappa, -1.0, 1.0)), _TWO_PI)
-        inside = a_ + b_ <= d2
-        cand = np.where(inside, 0.0, np.where(kappa >= -1.0, entry, np.inf))
-        allowed = np.where(_SUBTREE[k], cand, np.inf).min(axis=-1)  # (B, 5)
-        step = np.minimum(np.minimum(delta, allowed), np.maximum(upper[..., k] - flex[..., k], 0.0))
-        flex[..., k] += np.where(moving[..., k], step, 0.0)
-    out = finger_q.copy()
-    out[:, _FLEX_COL_VALID] = flex.reshape(-1, 15)[:, _VALID_FLAT]
-    return out
+        low = np.where(dip, a_ - amp, low)
+        # touching already (within 1 µm) and turning inward (d(d²)/dδ = C < 0 at 0): blocked
+        blocked = (start <= touch2[k:]) & (c_ < 0.0)
+        hit = (low <= d2[k:]) & (start > touch2[k:])
+        cand = np.where(blocked, 0.0, np.inf)
+        if hit.any():
+            i = np.nonzero(hit)
+            kappa = (d2[k:][i] - a_[i]) / np.maximum(amp[i], 1e-300)
+            cand[i] = np.mod(np.arctan2(c_[i], b_[i]) + np.arccos(np.clip(kappa, -1.0, 1.0)), _TWO_PI)
+        allowed = cand.min(axis=0)  # (n, 5)
+        step = np.minimum(np.minimum(delta, allowed), np.maximum(upper[k] - flex[k], 0.0))
+        step *= moving[k]
+        flex[k] += step
+        cs, sn = np.cos(step), np.sin(step)  # turn the bone directions of levels k.. by the step
+        c_k, s_k = c[k:] * cs - s[k:] * sn, s[k:] * cs + c[k:] * sn
+        c[k:], s[k:] = c_k, s_k
+    _, _, pa, pb = planar_from(c, s, length, ell)
+    local = np.zeros((3, n, 15))
+    base = model.base_c[:, sel]
+    for i in range(3):
+        local[i, :, 1:] = levels_to_hand(base[i] + pa * fy[i] + pb * fz[i])
+    return with_flexion_levels(finger_q, flex), local
 
 
-def open_fingers(model, finger_q: np.ndarray, active: np.ndarray) -> np.ndarray:
-    """One opening step: every finger joint moves toward its rest value by at most finger_rate·dt."""
-    delta = (model.finger_rate * model.dt)[:, None]
-    move = np.clip(model.joint_rest - finger_q, -delta, delta)
-    return finger_q + np.where(active[:, None], move, 0.0)
+def open_fingers(model, finger_q: np.ndarray, rows=None) -> np.ndarray:
+    """One opening step for n scenarios: every finger joint moves toward its rest value by at most
+    finger_rate·dt. ``finger_q``: ``(n, 19)``."""
+    sel = _rows(rows)
+    delta = model.finger_step[sel][:, None]
+    return finger_q + np.clip(model.joint_rest[sel] - finger_q, -delta, delta)

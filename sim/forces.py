@@ -28,80 +28,81 @@ ground spring is one of the object's external forces *inside* this balance, it i
 paper counted it twice via inst and switched the ground off instead). ``inst``: on the first coupled
 step both velocities are set to the common, momentum-weighted velocity by a force (the paper's one-loop
 correction), so they move together from then on.
+
+Vectors are component-first ``(3, B)`` arrays (rows x, y, z), the layout the step works in.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .names import OBJECT_INDEX
-
 CARRY_TIME_CONSTANT = 0.1  # s, the carry controller's position time constant
 
 
-def object_external(model, obj_pos: np.ndarray, obj_vel: np.ndarray, ground_on: np.ndarray) -> np.ndarray:
-    """Gravity, the ground spring and ground friction on the object, ``(B, 3)`` N."""
-    m = model.mass[:, OBJECT_INDEX]
-    force = model.gravity * m[:, None]
-    depth = model.radius[:, OBJECT_INDEX] - obj_pos[:, 1]
-    spring = np.maximum(model.spring_k * depth - model.spring_damping * obj_vel[:, 1], 0.0)
-    normal = np.where(ground_on & (depth > 0.0), spring, 0.0)
-    force[:, 1] += normal
-    vx, vz = obj_vel[:, 0], obj_vel[:, 2]
-    speed = np.sqrt(vx * vx + vz * vz)
-    friction = np.minimum(model.ground_friction * normal, m * speed / model.dt) / np.maximum(speed, 1e-12)
-    force[:, 0] -= friction * vx
-    force[:, 2] -= friction * vz
+def _norm(v: np.ndarray) -> np.ndarray:
+    return np.sqrt((v * v).sum(axis=0))
+
+
+def object_external(model, obj: np.ndarray, v_obj: np.ndarray, ground_on: np.ndarray) -> np.ndarray:
+    """Gravity, the ground spring and ground friction on the object, ``(3, B)`` N."""
+    force = model.weight_c.copy()
+    depth = model.object_radius - obj[1]
+    touching = ground_on & (depth > 0.0)
+    if touching.tobytes().count(1):
+        spring = np.maximum(model.spring_k * depth - model.spring_damping * v_obj[1], 0.0) * touching
+        force[1] += spring
+        vx, vz = v_obj[0], v_obj[2]
+        speed = np.sqrt(vx * vx + vz * vz)
+        friction = np.minimum(model.ground_friction * spring, model.object_mass * speed / model.dt)
+        friction /= np.maximum(speed, 1e-12)
+        force[0] -= friction * vx
+        force[2] -= friction * vz
     return force
 
 
 def approach_force(
-    model, palm: np.ndarray, palm_vel: np.ndarray, obj: np.ndarray, obj_vel: np.ndarray
+    model, palm: np.ndarray, v_palm: np.ndarray, obj: np.ndarray, v_obj: np.ndarray
 ) -> np.ndarray:
-    """The arm pushing the palm toward the object without overshoot, ``(B, 3)`` N."""
-    dt = model.dt[:, None]
-    d = (obj + obj_vel * dt) - (palm + palm_vel * dt)
-    dist = np.sqrt((d * d).sum(axis=-1))
-    gap = dist - model.radius[:, 0] - model.radius[:, OBJECT_INDEX]
-    speed = np.minimum(model.approach_speed, 0.5 * np.maximum(gap, 0.0) / model.dt)
-    v_des = d * (speed / np.maximum(dist, 1e-12))[:, None]
-    return model.mass[:, 0, None] * (v_des - palm_vel) / dt
+    """The arm pushing the palm toward the object without overshoot, ``(3, B)`` N."""
+    dt = model.dt
+    d = (obj + v_obj * dt) - (palm + v_palm * dt)
+    dist = _norm(d)
+    gap = dist - model.reach[:, 0]
+    speed = np.minimum(model.approach_speed, 0.5 * np.maximum(gap, 0.0) / dt)
+    return model.palm_mass * (d * (speed / np.maximum(dist, 1e-12)) - v_palm) / dt
 
 
-def stop_force(model, palm_vel: np.ndarray) -> np.ndarray:
-    """Algorithm 5's cancellation ``−m·v/dt``: the palm's velocity becomes 0, ``(B, 3)`` N."""
-    return -model.mass[:, 0, None] * palm_vel / model.dt[:, None]
+def stop_force(model, v_palm: np.ndarray) -> np.ndarray:
+    """Algorithm 5's cancellation ``−m·v/dt``: the palm's velocity becomes 0, ``(3, B)`` N."""
+    return v_palm * (-model.palm_mass / model.dt)
 
 
 def lift_force(model) -> np.ndarray:
-    """The arm's lift force, ``hand.lift_force`` along +y, ``(B, 3)`` N."""
-    out = np.zeros((model.batch, 3))
-    out[:, 1] = model.lift_force
+    """The arm's lift force, ``hand.lift_force`` along +y, ``(3, B)`` N."""
+    out = np.zeros((3, model.batch))
+    out[1] = model.lift_force
     return out
 
 
 def carry_force(
     model,
     palm: np.ndarray,
-    palm_vel: np.ndarray,
+    v_palm: np.ndarray,
     target: np.ndarray,
     held: np.ndarray,
     obj_external: np.ndarray,
 ) -> np.ndarray:
-    """The arm carrying (or holding) the palm at ``target``, ``(B, 3)`` N, capped at ``hand.lift_force``.
-
-    When ``held`` the controlled mass is m_h + m_o and the object's external force is compensated.
-    """
-    dt = model.dt[:, None]
-    e = target - (palm + palm_vel * dt)
-    dist = np.sqrt((e * e).sum(axis=-1))
+    """The arm carrying (or holding) the palm at ``target`` (``(3, B)``), ``(3, B)`` N, capped at
+    ``hand.lift_force``. When ``held`` the controlled mass is m_h + m_o and the object's external force
+    is compensated."""
+    dt = model.dt
+    e = target - (palm + v_palm * dt)
+    dist = _norm(e)
     speed = np.minimum(model.carry_speed, dist / CARRY_TIME_CONSTANT)
-    v_des = e * (speed / np.maximum(dist, 1e-12))[:, None]
-    mass = model.mass[:, 0] + np.where(held, model.mass[:, OBJECT_INDEX], 0.0)
-    force = mass[:, None] * (v_des - palm_vel) / dt - np.where(held[:, None], obj_external, 0.0)
-    size = np.sqrt((force * force).sum(axis=-1))
-    scale = np.minimum(1.0, model.lift_force / np.maximum(size, 1e-12))
-    return force * scale[:, None]
+    v_des = e * (speed / np.maximum(dist, 1e-12))
+    mass = np.where(held, model.total_mass, model.palm_mass)
+    force = mass * (v_des - v_palm) / dt - np.where(held, obj_external, 0.0)
+    return force * np.minimum(1.0, model.lift_force / np.maximum(_norm(force), 1e-12))
 
 
 def transfer(
@@ -112,20 +113,25 @@ def transfer(
     v_obj: np.ndarray,
     coupled: np.ndarray,
     inst: np.ndarray,
+    *,
+    all_coupled: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Algorithm 3: total forces on palm and object and the transferred force, each ``(B, 3)`` N.
+    """Algorithm 3: total forces on palm and object and the transferred force, each ``(3, B)`` N.
 
     ``f_palm``, ``f_obj``: external forces; ``coupled``: ``(B,)`` the object is held (one body);
-    ``inst``: ``(B,)`` first coupled step (equalise velocities). Where not coupled the forces pass
-    through unchanged and the transferred force is 0.
+    ``inst``: ``(B,)`` first coupled step (equalise velocities); ``all_coupled``: every scenario is
+    (skips the selects). Where not coupled the forces pass through unchanged and the transferred force
+    is 0.
     """
-    m_h = model.mass[:, 0, None]
-    m_o = model.mass[:, OBJECT_INDEX, None]
-    total = m_h + m_o
-    mass_adjust = np.where(coupled[:, None], (m_o * f_palm - m_h * f_obj) / total, 0.0)
-    first = (coupled & inst)[:, None]
-    dt = model.dt[:, None]
-    v_common = (m_h * v_palm + m_o * v_obj) / total
-    inst_palm = np.where(first, m_h * (v_common - v_palm) / dt, 0.0)
-    inst_obj = np.where(first, m_o * (v_common - v_obj) / dt, 0.0)
-    return f_palm - mass_adjust + inst_palm, f_obj + mass_adjust + inst_obj, mass_adjust
+    m_h, m_o, total = model.palm_mass, model.object_mass, model.total_mass
+    mass_adjust = (m_o * f_palm - m_h * f_obj) / total
+    if not all_coupled:
+        mass_adjust *= coupled
+    f_palm = f_palm - mass_adjust
+    f_obj = f_obj + mass_adjust
+    first = coupled & inst
+    if first.tobytes().count(1):
+        v_common = (m_h * v_palm + m_o * v_obj) / total
+        f_palm = f_palm + (m_h * (v_common - v_palm) / model.dt) * first
+        f_obj = f_obj + (m_o * (v_common - v_obj) / model.dt) * first
+    return f_palm, f_obj, mass_adjust

@@ -73,27 +73,23 @@ def matrix_to_euler(rot: np.ndarray) -> np.ndarray:
     return out
 
 
-def planar_matrix(length: np.ndarray, particle_at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Matrices turning a finger's bone directions into particle and joint planar coordinates.
+def _slots_to_hand(x: np.ndarray) -> np.ndarray:
+    """``(..., 5, 3)`` per (finger, phalanx) slot -> ``(..., 14)`` phalanges in names.HAND_PARTICLES
+    order (drops the thumb's missing distal, slot 2)."""
+    flat = x.reshape(*x.shape[:-2], 15)
+    return np.concatenate([flat[..., 0:2], flat[..., 3:15]], axis=-1)
 
-    ``length``, ``particle_at``: ``(..., 5, 3)``. Returns ``(M_particle, M_joint)``, each
-    ``(..., 5, 3, 3)``, such that for bone directions ``c = cos Φ``, ``s = sin Φ`` (``(..., 5, 3)``) the
-    particle coordinates are ``a = M_particle @ c``, ``b = M_particle @ s`` and the joint positions
-    (bone starts) ``M_joint @ c``, ``M_joint @ s``: particle k is at ``Σ_{j<k} L_j u_j + at_k L_k u_k``.
-    """
-    length = np.asarray(length, dtype=float)
-    lower = np.tril(np.ones((3, 3)), -1)  # j < k
-    m_joint = lower * length[..., None, :]
-    m_particle = m_joint + np.eye(3) * (particle_at * length)[..., None, :]
-    return m_particle, m_joint
+
+def levels_to_hand(x: np.ndarray) -> np.ndarray:
+    """Level-first ``(3, n, 5)`` (phalanx level, scenario, finger) -> ``(n, 14)`` in HAND_PARTICLES order."""
+    return _slots_to_hand(x.transpose(1, 2, 0))
 
 
 def finger_frames(base_rotation: np.ndarray, abduction: np.ndarray) -> np.ndarray:
     """``base_rotation · Rz(abduction)``: the proximal joint frames before flexion, in the palm frame.
 
-    ``base_rotation``: ``(B, 5, 3, 3)`` (or ``(5, 3, 3)``); ``abduction``: ``(B, 5)`` rad.
-    Returns ``(B, 5, 3, 3)`` whose columns are the finger's lateral (flexion) axis x, its open direction
-    y and its closing direction z.
+    ``base_rotation``: ``(B, 5, 3, 3)``; ``abduction``: ``(B, 5)`` rad. Returns ``(B, 5, 3, 3)`` whose
+    columns are the finger's lateral (flexion) axis x, its open direction y and its closing direction z.
     """
     c, s = np.cos(abduction)[..., None], np.sin(abduction)[..., None]
     x, y = base_rotation[..., :, 0], base_rotation[..., :, 1]
@@ -104,11 +100,103 @@ def finger_frames(base_rotation: np.ndarray, abduction: np.ndarray) -> np.ndarra
     return out
 
 
-def cumulative_flexion(finger_q: np.ndarray) -> np.ndarray:
-    """``(B, 19)`` finger joints -> ``(B, 5, 3)`` cumulative flexion angles Φ (0 in the missing slot)."""
-    finger_q = np.asarray(finger_q, dtype=float)
-    flex = np.where(FLEXION_INDEX >= 0, finger_q[..., np.maximum(FLEXION_INDEX, 0)], 0.0)
-    return np.cumsum(flex, axis=-1)
+def slot_flexion(finger_q: np.ndarray) -> np.ndarray:
+    """``(B, 19)`` finger joints -> ``(B, 5, 3)`` flexion per (finger, phalanx) slot (0 where missing)."""
+    return np.where(FLEXION_INDEX >= 0, finger_q[..., np.maximum(FLEXION_INDEX, 0)], 0.0)
+
+
+# Layout of FINGER_JOINTS: thumb px, py, ix; then 4 × (px, py, ix, dx) for index..pinky.
+assert FINGER_JOINTS[:3] == ("thumb_proximal_x", "thumb_proximal_y", "thumb_intermediate_x")
+assert FINGER_JOINTS[3:7] == (
+    "index_proximal_x",
+    "index_proximal_y",
+    "index_intermediate_x",
+    "index_distal_x",
+)
+
+
+def flexion_levels(finger_q: np.ndarray) -> np.ndarray:
+    """``(n, 19)`` -> level-first flexions ``(3, n, 5)`` (0 in the thumb's missing distal)."""
+    n = finger_q.shape[0]
+    four = finger_q[:, 3:].reshape(n, 4, 4)
+    out = np.empty((3, n, 5))
+    out[0, :, 0] = finger_q[:, 0]
+    out[1, :, 0] = finger_q[:, 2]
+    out[2, :, 0] = 0.0
+    out[0, :, 1:] = four[:, :, 0]
+    out[1, :, 1:] = four[:, :, 2]
+    out[2, :, 1:] = four[:, :, 3]
+    return out
+
+
+def with_flexion_levels(finger_q: np.ndarray, flex: np.ndarray) -> np.ndarray:
+    """A copy of ``finger_q`` ``(n, 19)`` with the flexions from level-first ``flex`` ``(3, n, 5)``."""
+    n = finger_q.shape[0]
+    out = finger_q.copy()
+    four = out[:, 3:].reshape(n, 4, 4)
+    out[:, 0] = flex[0, :, 0]
+    out[:, 2] = flex[1, :, 0]
+    four[:, :, 0] = flex[0, :, 1:]
+    four[:, :, 2] = flex[1, :, 1:]
+    four[:, :, 3] = flex[2, :, 1:]
+    return out
+
+
+def abduction(finger_q: np.ndarray) -> np.ndarray:
+    """``(n, 19)`` -> ``(n, 5)`` abduction angles (proximal_y)."""
+    out = np.empty((finger_q.shape[0], 5))
+    out[:, 0] = finger_q[:, 1]
+    out[:, 1:] = finger_q[:, 4::4]
+    return out
+
+
+def planar_from(c: np.ndarray, s: np.ndarray, length: np.ndarray, ell: np.ndarray) -> tuple[np.ndarray, ...]:
+    """In-plane coordinates of the fingers' joints and particles, level-first.
+
+    ``c``, ``s``: ``(3, n, 5)`` cos and sin of the cumulative flexion Φ (the bone directions
+    ``u_k = (cos Φk, sin Φk)``); ``length``, ``ell``: ``(3, n, 5)`` bone lengths and particle offsets
+    along the bones (particle_at · length). Returns ``(ja, jb, pa, pb)``, each ``(3, n, 5)``: joint k
+    (the start of bone k) at ``Σ_{j<k} L_j u_j``, particle k at joint k + ``ell_k u_k``.
+    """
+    lc, ls = length * c, length * s
+    ja, jb = np.zeros_like(c), np.zeros_like(s)
+    ja[1], jb[1] = lc[0], ls[0]
+    np.add(lc[0], lc[1], out=ja[2])
+    np.add(ls[0], ls[1], out=jb[2])
+    return ja, jb, ja + ell * c, jb + ell * s
+
+
+def planar(flex: np.ndarray, length: np.ndarray, ell: np.ndarray) -> tuple[np.ndarray, ...]:
+    """:func:`planar_from` for level-first flexion angles ``flex`` ``(3, n, 5)`` (rad)."""
+    phi = np.cumsum(flex, axis=0)
+    return planar_from(np.cos(phi), np.sin(phi), length, ell)
+
+
+def frame_columns(model, abd: np.ndarray, rows=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The fingers' frame axes in the palm frame, component-first ``(3, n, 5)`` each: x (flexion axis),
+    y (open direction), z (closing direction), for abduction angles ``abd`` ``(n, 5)``."""
+    sel = slice(None) if rows is None else rows
+    rot = model.base_rot_c[:, :, sel]  # (3 components, 3 columns, n, 5)
+    c, s = np.cos(abd), np.sin(abd)
+    x, y = rot[:, 0], rot[:, 1]
+    return c * x + s * y, c * y - s * x, rot[:, 2]
+
+
+def local_components(model, finger_q: np.ndarray, rows=None) -> np.ndarray:
+    """Hand particle positions in the palm frame, component-first ``(3, n, 15)`` (m).
+
+    ``finger_q``: ``(n, 19)``; ``rows``: indices of the model's batch these n rows belong to (None: all).
+    Column 0 is the palm (the origin), then names.HAND_PARTICLES.
+    """
+    sel = slice(None) if rows is None else rows
+    _, fy, fz = frame_columns(model, abduction(finger_q), rows)
+    _, _, pa, pb = planar(flexion_levels(finger_q), model.length_lf[:, sel], model.ell_lf[:, sel])
+    n = finger_q.shape[0]
+    out = np.zeros((3, n, 15))
+    base = model.base_c[:, sel]  # (3, n, 5)
+    for i in range(3):
+        out[i, :, 1:] = levels_to_hand(base[i] + pa * fy[i] + pb * fz[i])
+    return out
 
 
 def local_positions(model, finger_q: np.ndarray) -> np.ndarray:
@@ -116,18 +204,16 @@ def local_positions(model, finger_q: np.ndarray) -> np.ndarray:
 
     Row 0 is the palm (the origin); rows 1..14 follow ``names.HAND_PARTICLES``.
     """
-    finger_q = np.asarray(finger_q, dtype=float)
-    frames = finger_frames(model.base_rotation, finger_q[..., ABDUCTION_INDEX])
-    phi = cumulative_flexion(finger_q)
-    a = (model.planar_particle @ np.cos(phi)[..., None])[..., 0]
-    b = (model.planar_particle @ np.sin(phi)[..., None])[..., 0]
-    pos = (
-        model.base[..., None, :]
-        + a[..., None] * frames[..., None, :, 1]
-        + b[..., None] * frames[..., None, :, 2]
-    )
-    out = np.zeros((pos.shape[0], 15, 3))
-    out[:, 1:] = pos.reshape(pos.shape[0], 15, 3)[:, model.slot_valid]
+    return local_components(model, np.asarray(finger_q, dtype=float)).transpose(1, 2, 0)
+
+
+def world_components(palm: np.ndarray, rot_c: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """``palm + R · local`` component-first: ``palm`` ``(3, n)``, ``rot_c`` ``(3, 3, n)`` (``rot_c[i, j]``
+    = R_ij), ``local`` ``(3, n, k)`` -> ``(3, n, k)``."""
+    out = rot_c[:, 0, :, None] * local[0]
+    out += rot_c[:, 1, :, None] * local[1]
+    out += rot_c[:, 2, :, None] * local[2]
+    out += palm[:, :, None]
     return out
 
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .geometry import HandGeometry, load_geometry
-from .kinematics import ABDUCTION_INDEX, euler_to_matrix, finger_frames, planar_matrix
+from .kinematics import ABDUCTION_INDEX, euler_to_matrix, finger_frames, slot_flexion
 from .names import HAND_PARTICLES, OBJECT_INDEX, PARTICLES
 from .paths import resolve_config
 from .scenario import Scenario
@@ -62,9 +62,9 @@ class Model:
     length: np.ndarray  # (B, 5, 3) bone lengths (m)
     particle_at: np.ndarray  # (B, 5, 3) fraction along the bone
     slot_valid: np.ndarray  # (15,) bool: which (finger, phalanx) slots are particles (thumb has no distal)
-    planar_particle: np.ndarray  # (B, 5, 3, 3) see kinematics.planar_matrix
-    planar_joint: np.ndarray  # (B, 5, 3, 3)
+    ell: np.ndarray  # (B, 5, 3) particle offset along its bone, particle_at · length (m)
     slot_radius: np.ndarray  # (B, 5, 3) particle radii per slot (m; 0 for the missing slot)
+    slot_upper: np.ndarray  # (B, 5, 3) flexion upper limit per slot (rad; 0 for the missing slot)
     joint_min: np.ndarray  # (B, 19) finger joint limits (rad), names.FINGER_JOINTS order
     joint_max: np.ndarray  # (B, 19)
     joint_rest: np.ndarray  # (B, 19) open pose (rad)
@@ -88,6 +88,33 @@ class Model:
     start_rot: np.ndarray  # (B, 3, 3)
     start_forward: np.ndarray  # (B, 3) the palm's forward axis at t = 0 (Algorithm 4's vector a)
     object_start: np.ndarray  # (B, 3) m
+    # derived, for the step
+    palm_mass: np.ndarray  # (B,) kg, m_h
+    object_mass: np.ndarray  # (B,) kg, m_o
+    total_mass: np.ndarray  # (B,) kg, m_h + m_o
+    object_radius: np.ndarray  # (B,) m
+    reach: np.ndarray  # (B, 15) r_i + r_o: centre distance at which hand particle i touches the object (m)
+    speed_bound: np.ndarray  # (B,) m/s: bound on a phalanx's speed relative to the palm centre
+    eps_max: np.ndarray  # (B,) the larger of the two epsilons (m)
+    finger_step: np.ndarray  # (B,) rad, finger_rate · dt
+    finger_step_cos: np.ndarray  # (B,)
+    finger_step_sin: np.ndarray  # (B,)
+    aim_step: np.ndarray  # (B,) rad, aim_rate · dt
+    dt_palm_mass: np.ndarray  # (B,) dt / m_h
+    dt_object_mass: np.ndarray  # (B,) dt / m_o
+    weight_c: np.ndarray  # (3, B) N, gravity on the object, component-first
+    # level-first (phalanx level, B, finger) and component-first copies of the geometry, for the step
+    base_c: np.ndarray  # (3, B, 5) knuckles, component-first
+    base_rot_c: np.ndarray  # (3, 3, B, 5) base frames: [component, column]
+    length_lf: np.ndarray  # (3, B, 5)
+    ell_lf: np.ndarray  # (3, B, 5)
+    reach2_lf: np.ndarray  # (3, B, 5) (r_phalanx + r_o)²; −1 for the missing slot (never touches)
+    touch2_lf: np.ndarray  # (3, B, 5) (r_phalanx + r_o + 1 µm)²; −1 for the missing slot
+    upper_lf: np.ndarray  # (3, B, 5) flexion upper limits (0 for the missing slot)
+    any_release: bool  # some scenario has release_at
+    any_paper_rotation: bool
+    all_paper_rotation: bool
+    any_paper_ground: bool
 
     @property
     def masses(self) -> np.ndarray:
@@ -99,32 +126,16 @@ class Model:
         """Alias of ``radius`` (B, 16) m."""
         return self.radius
 
-    @property
-    def palm_mass(self) -> np.ndarray:
-        """(B,) kg, m_h."""
-        return self.mass[:, 0]
-
-    @property
-    def object_mass(self) -> np.ndarray:
-        """(B,) kg, m_o."""
-        return self.mass[:, OBJECT_INDEX]
-
-    @property
-    def object_radius(self) -> np.ndarray:
-        """(B,) m."""
-        return self.radius[:, OBJECT_INDEX]
-
 
 def _geometry_arrays(geom: HandGeometry) -> dict[str, np.ndarray]:
-    m_particle, m_joint = planar_matrix(geom.length, geom.particle_at)
     return {
         "base": geom.base,
         "base_rotation": geom.base_rotation,
         "length": geom.length,
         "particle_at": geom.particle_at,
-        "planar_particle": m_particle,
-        "planar_joint": m_joint,
+        "ell": geom.particle_at * geom.length,
         "slot_radius": geom.radius,
+        "slot_upper": slot_flexion(geom.joint_max[None])[0],
         "joint_min": geom.joint_min,
         "joint_max": geom.joint_max,
         "joint_rest": geom.joint_rest,
@@ -142,7 +153,12 @@ def build_model(scenarios: Scenario | Sequence[Scenario]) -> Model:
     scenarios = tuple(scenarios)
     if not scenarios:
         raise ValueError("build_model needs at least one scenario")
-    geoms = [_load_geometry_for(sc) for sc in scenarios]
+    by_name: dict[str, HandGeometry] = {}
+    geoms = []
+    for sc in scenarios:
+        if sc.hand.geometry not in by_name:
+            by_name[sc.hand.geometry] = _load_geometry_for(sc)
+        geoms.append(by_name[sc.hand.geometry])
     valid = geoms[0].valid.reshape(-1)
     per_geom = [_geometry_arrays(g) for g in geoms]
     geo = {k: np.stack([d[k] for d in per_geom]).astype(float) for k in per_geom[0]}
@@ -168,11 +184,19 @@ def build_model(scenarios: Scenario | Sequence[Scenario]) -> Model:
 
     start_euler = arr(lambda sc: sc.hand.start_rotation)
     start_rot = euler_to_matrix(start_euler)
-    model = Model(
+    # how far a phalanx can be from the palm centre: knuckle distance + finger length + its radius
+    extent = np.array(
+        [np.max(np.linalg.norm(g.base, axis=1) + g.length.sum(axis=1) + g.radius.max(axis=1)) for g in geoms]
+    )
+    finger_rate = arr(lambda sc: sc.hand.finger_rate)
+    aim_rate = arr(lambda sc: sc.hand.aim_rate)
+    rotation_paper = np.array([sc.rotation == "paper" for sc in scenarios])
+    dt = arr(lambda sc: sc.dt)
+    fields = dict(
         scenarios=scenarios,
         names=tuple(sc.name for sc in scenarios),
         batch=len(scenarios),
-        dt=arr(lambda sc: sc.dt),
+        dt=dt,
         steps=np.array([sc.steps for sc in scenarios], dtype=np.int64),
         gravity=np.array([[0.0, -GRAVITY if sc.gravity else 0.0, 0.0] for sc in scenarios]),
         mass=mass,
@@ -182,14 +206,14 @@ def build_model(scenarios: Scenario | Sequence[Scenario]) -> Model:
         slot_valid=valid,
         approach_speed=arr(lambda sc: sc.hand.approach_speed),
         carry_speed=arr(lambda sc: sc.hand.carry_speed),
-        aim_rate=arr(lambda sc: sc.hand.aim_rate),
-        finger_rate=arr(lambda sc: sc.hand.finger_rate),
+        aim_rate=aim_rate,
+        finger_rate=finger_rate,
         lift_force=arr(lambda sc: sc.hand.lift_force),
         lift_height=arr(lambda sc: sc.hand.lift_height),
         carry_to=arr(lambda sc: sc.hand.carry_to if sc.hand.carry_to is not None else (np.nan,) * 3),
         has_carry=np.array([sc.hand.carry_to is not None for sc in scenarios]),
         release_at=arr(lambda sc: sc.release_at if sc.release_at is not None else np.inf),
-        rotation_paper=np.array([sc.rotation == "paper" for sc in scenarios]),
+        rotation_paper=rotation_paper,
         ground_paper=np.array([sc.ground == "paper" for sc in scenarios]),
         spring_k=arr(lambda sc: sc.ground_spring.k),
         spring_damping=arr(lambda sc: sc.ground_spring.damping),
@@ -199,10 +223,50 @@ def build_model(scenarios: Scenario | Sequence[Scenario]) -> Model:
         start_rot=start_rot,
         start_forward=start_rot[:, :, 2].copy(),
         object_start=arr(lambda sc: sc.object.position),
+        palm_mass=mass[:, 0].copy(),
+        object_mass=mass[:, OBJECT_INDEX].copy(),
+        total_mass=mass[:, 0] + mass[:, OBJECT_INDEX],
+        object_radius=radius[:, OBJECT_INDEX].copy(),
+        reach=radius[:, :OBJECT_INDEX] + radius[:, OBJECT_INDEX, None],
+        speed_bound=(finger_rate + aim_rate) * extent,
+        eps_max=eps.max(axis=1),
+        finger_step=finger_rate * dt,
+        finger_step_cos=np.cos(finger_rate * dt),
+        finger_step_sin=np.sin(finger_rate * dt),
+        aim_step=aim_rate * dt,
+        dt_palm_mass=dt / mass[:, 0],
+        dt_object_mass=dt / mass[:, OBJECT_INDEX],
+        weight_c=np.array(
+            [[0.0, -GRAVITY * sc.object.mass if sc.gravity else 0.0, 0.0] for sc in scenarios]
+        ).T.copy(),
+        any_release=any(sc.release_at is not None for sc in scenarios),
+        any_paper_rotation=bool(rotation_paper.any()),
+        all_paper_rotation=bool(rotation_paper.all()),
+        any_paper_ground=any(sc.ground == "paper" for sc in scenarios),
         **geo,
     )
+    model = Model(**fields, **_level_first(fields))
     _check_start_overlap(model)
     return model
+
+
+def _level_first(model_fields: dict) -> dict[str, np.ndarray]:
+    """The step's level-first / component-first copies of the geometry (see Model)."""
+    valid = model_fields["slot_valid"].reshape(5, 3).T[:, None, :]  # (3, 1, 5)
+
+    def lf(a: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(a.transpose(2, 0, 1))
+
+    reach = lf(model_fields["slot_radius"]) + model_fields["object_radius"][None, :, None]
+    return {
+        "base_c": lf(model_fields["base"]),
+        "base_rot_c": np.ascontiguousarray(model_fields["base_rotation"].transpose(2, 3, 0, 1)),
+        "length_lf": lf(model_fields["length"]),
+        "ell_lf": lf(model_fields["ell"]),
+        "reach2_lf": np.where(valid, reach * reach, -1.0),
+        "touch2_lf": np.where(valid, (reach + 1e-6) ** 2, -1.0),
+        "upper_lf": lf(model_fields["slot_upper"]),
+    }
 
 
 def _load_geometry_for(sc: Scenario) -> HandGeometry:

@@ -1,9 +1,15 @@
 """The dynamic side of a simulation: a frozen dataclass of arrays with a leading batch axis B.
 
 Every particle array follows ``names.PARTICLES`` (15 hand particles, then the object at index 15);
-``q`` follows ``names.JOINTS``. Flags that depend on the positions (``gap``, ``collided``, ``done``,
-``held``) are those *of this state's positions*: the step computes them after moving, so the next step
-(and a logger or the metrics) reads them without recomputing.
+``q`` follows ``names.JOINTS``. ``gap`` and ``collided`` are those *of this state's positions*: the
+step computes them after moving, so the next step (and a logger or the metrics) reads them without
+recomputing. Derived flags have functions: ``fingers.joints_done(model, state.collided, state.finger_q)``
+and ``contact.held(state.collided)`` (also ``State.held``).
+
+Memory layout: ``pos``, ``vel``, ``force``, ``stored_force`` and ``local`` are ``(B, N, 3)`` views of
+component-first ``(3, B, N)`` buffers and ``rot`` a ``(B, 3, 3)`` view of a ``(3, 3, B)`` buffer (the
+step works on x, y, z rows; see :func:`components`). They index like any array; ``np.ascontiguousarray``
+gives a packed copy. A State built from ordinary arrays works too (the step is then a little slower).
 """
 
 from __future__ import annotations
@@ -12,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import contact, fingers
-from .kinematics import FINGER_Q0, forward_kinematics, local_positions
+from . import contact
+from .kinematics import FINGER_Q0, local_components, world_components
 from .model import Model
 from .names import OBJECT_INDEX, PHASES
 
@@ -43,13 +49,15 @@ class State:
     #                palm_r* (rad) = Euler angles of rot (R = Ry·Rx·Rz), finger joints (rad)
     rot: np.ndarray  # (B, 3, 3) palm rotation (palm frame -> world; columns = palm x, y, forward z)
     local: np.ndarray  # (B, 15, 3) m, hand particles in the palm frame (the chain's end effectors, cached)
-    done: np.ndarray  # (B, 14) bool, flexion joint finished closing (kinematics.FLEXION_JOINTS order):
-    #                   a phalanx in its subtree touches the object, or it is at its limit
-    held: np.ndarray  # (B,) bool, force-closure proxy: (palm or thumb) and an opposing finger in contact
     inst: np.ndarray  # (B,) bool, the paper's inst: the next coupled step is the first (velocities equalised)
     ground_on: np.ndarray  # (B,) bool, the ground spring acts ('paper' ground: off after first hand contact)
     lift_start: np.ndarray  # (B,) m, palm height when the lift began (nan before)
     arm_target: np.ndarray  # (B, 3) m, where the arm holds or carries the palm in carry/release (nan before)
+
+    @property
+    def held(self) -> np.ndarray:
+        """(B,) bool, the force-closure proxy of ``contact.held``."""
+        return contact.held(self.collided)
 
     @property
     def palm_pos(self) -> np.ndarray:
@@ -67,31 +75,46 @@ class State:
         return self.q[:, FINGER_Q0:]
 
 
+def components(x: np.ndarray) -> np.ndarray:
+    """``(B, N, 3)`` -> its ``(3, B, N)`` view (a contiguous array for the State's own buffers)."""
+    return x.transpose(2, 0, 1)
+
+
+def from_components(buf: np.ndarray) -> np.ndarray:
+    """``(3, B, N)`` buffer -> the ``(B, N, 3)`` view a State stores."""
+    return buf.transpose(1, 2, 0)
+
+
+def rot_components(rot: np.ndarray) -> np.ndarray:
+    """``(B, 3, 3)`` -> ``(3, 3, B)`` view: ``[i, j]`` is R_ij for every scenario."""
+    return rot.transpose(1, 2, 0)
+
+
 def initial_state(model: Model) -> State:
     """The state at t = 0: palm at its start pose, fingers at rest, everything at rest."""
     b = model.batch
     finger_q = model.joint_rest.copy()
-    local = local_positions(model, finger_q)
-    hand = forward_kinematics(model, model.start_pos, model.start_rot, finger_q)
-    pos = np.concatenate([hand, model.object_start[:, None, :]], axis=1)
-    gap = contact.gaps(model, pos)
-    collided = contact.contact_flags(model, gap)
+    local = np.zeros((3, b, OBJECT_INDEX))
+    local[...] = local_components(model, finger_q)
+    rot = np.empty((3, 3, b))
+    rot[...] = rot_components(model.start_rot)
+    pos = np.empty((3, b, OBJECT_INDEX + 1))
+    pos[:, :, :OBJECT_INDEX] = world_components(model.start_pos.T, rot, local)
+    pos[:, :, OBJECT_INDEX] = model.object_start.T
+    gap = contact.gaps_components(model, pos)
     q = np.concatenate([model.start_pos, model.start_euler, finger_q], axis=1)
-    zeros = np.zeros((b, OBJECT_INDEX + 1, 3))
     return State(
         t=np.zeros(b),
         phase=np.full(b, APPROACH, dtype=np.int8),
-        pos=pos,
-        vel=zeros,
-        force=zeros.copy(),
-        stored_force=zeros.copy(),
-        collided=collided,
+        pos=from_components(pos),
+        vel=from_components(np.zeros((3, b, OBJECT_INDEX + 1))),
+        force=from_components(np.zeros((3, b, OBJECT_INDEX + 1))),
+        stored_force=from_components(np.zeros((3, b, OBJECT_INDEX + 1))),
+        collided=contact.contact_flags(model, gap),
         gap=gap,
         q=q,
-        rot=model.start_rot.copy(),
-        local=local,
-        done=fingers.joints_done(model, collided, finger_q),
-        held=contact.held(collided),
+        rot=rot.transpose(2, 0, 1),
+        local=from_components(local),
         inst=np.ones(b, dtype=bool),
         ground_on=np.ones(b, dtype=bool),
         lift_start=np.full(b, np.nan),

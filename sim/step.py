@@ -19,7 +19,12 @@ Order (the paper's Algorithm 1, with Algorithms 2–5 in their places):
    (the paper's point that they need no recomputation during the palm's dynamic motion).
 6. **Contacts** of the new positions (gaps, flags, done joints, held) are stored in the new state.
 
-Work for a phase no scenario of the batch is in is skipped (``if mask.any()``: a batch-level test).
+Performance. Phase-specific work (aiming, finger contact, forward kinematics, the object's contact
+cancellation) runs only on the scenarios that need it: the whole batch when all of them do (always
+for B = 1), else the subset, gathered and scattered back. Phases are counted once per step
+(``np.bincount``), so the guards are plain Python ints, never a branch on one scenario's value. When
+a scenario's palm neither turned nor flexed a finger in this step, its phalanges are translated with
+the palm instead of recomputing Algorithm 2. Vectors are component-first ``(3, B[, N])`` arrays.
 """
 
 from __future__ import annotations
@@ -27,144 +32,271 @@ from __future__ import annotations
 import numpy as np
 
 from . import aim, contact, fingers, forces
-from .kinematics import FINGER_Q0, local_positions, matrix_to_euler
+from .kinematics import FINGER_Q0, local_components, matrix_to_euler, world_components
 from .model import Model
 from .names import OBJECT_INDEX
 from .state import APPROACH, CARRY, CLOSE, LIFT, RELEASE, State
 
-_HALF = 0.5
+N_HAND = OBJECT_INDEX
+_N_PHASES = 5
 
 
-def advance_phases(model: Model, state: State) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """New ``(phase, lift_start, arm_target)`` from the state's flags (step 1)."""
-    phase = state.phase
-    palm = state.pos[:, 0]
-    phase = np.where((phase == APPROACH) & state.collided[:, 0], CLOSE, phase)
-    to_lift = (phase == CLOSE) & state.done.all(axis=1)
-    phase = np.where(to_lift, LIFT, phase)
-    lift_start = np.where(to_lift, palm[:, 1], state.lift_start)
-    to_carry = (phase == LIFT) & (palm[:, 1] - lift_start >= model.lift_height)
-    phase = np.where(to_carry, CARRY, phase)
-    to_release = (phase >= CLOSE) & (phase <= CARRY) & (state.t + _HALF * model.dt >= model.release_at)
-    phase = np.where(to_release, RELEASE, phase).astype(np.int8)
-    arm_target = state.arm_target
-    if (to_carry | to_release).any():
-        hold_here = to_release & np.isnan(arm_target[:, 0])
-        target = np.where(model.has_carry[:, None], model.carry_to, palm)
-        arm_target = np.where(to_carry[:, None], target, arm_target)
-        arm_target = np.where(hold_here[:, None], palm, arm_target)
-    return phase, lift_start, arm_target
+def _count(phase: np.ndarray) -> list[int]:
+    return np.bincount(phase, minlength=_N_PHASES).tolist()
 
 
-def _arm_force(model: Model, state: State, phase: np.ndarray, arm_target, coupled, f_obj) -> np.ndarray:
-    """The arm's force on the palm for each scenario's phase (``sim.forces``), ``(B, 3)`` N."""
-    palm, v_palm = state.pos[:, 0], state.vel[:, 0]
-    obj, v_obj = state.pos[:, OBJECT_INDEX], state.vel[:, OBJECT_INDEX]
-    out = np.zeros((model.batch, 3))
-    approach = phase == APPROACH
-    if approach.any():
-        out = np.where(approach[:, None], forces.approach_force(model, palm, v_palm, obj, v_obj), out)
-    close = phase == CLOSE
-    if close.any():
-        out = np.where(close[:, None], forces.stop_force(model, v_palm), out)
-    lift = phase == LIFT
-    if lift.any():
-        out = np.where(lift[:, None], forces.lift_force(model), out)
-    moving = phase >= CARRY
-    if moving.any():
-        carry = forces.carry_force(model, palm, v_palm, arm_target, coupled, f_obj)
-        out = np.where(moving[:, None], carry, out)
-    return out
+def _true(mask: np.ndarray) -> int:
+    """Number of True in a bool array (faster than ``.sum()``/``.any()`` on small arrays)."""
+    return mask.tobytes().count(1)
+
+
+def _subset(count: int, batch: int, mask: np.ndarray) -> np.ndarray | None:
+    """Rows of ``mask`` (None when it is the whole batch)."""
+    return None if count == batch else np.flatnonzero(mask)
+
+
+def _blend(count: int, batch: int, mask: np.ndarray, new: np.ndarray, old: np.ndarray) -> np.ndarray:
+    """``new`` where ``mask`` (batch on the last axis); skips the select when all or none apply."""
+    if count == batch:
+        return new
+    if count == 0:
+        return old
+    return np.where(mask, new, old)
 
 
 def step(model: Model, state: State) -> State:
     """Advance every scenario of the batch by its dt. Pure: ``state`` is not modified."""
-    dt = model.dt[:, None]
-    phase, lift_start, arm_target = advance_phases(model, state)
+    batch, dt = model.batch, model.dt
+    pos = state.pos.transpose(2, 0, 1)  # (3, B, 16)
+    vel = state.vel.transpose(2, 0, 1)
+    palm, obj = pos[:, :, 0], pos[:, :, OBJECT_INDEX]
+    v_palm, v_obj = vel[:, :, 0], vel[:, :, OBJECT_INDEX]
+    collided = state.collided
+    finger_q = state.q[:, FINGER_Q0:]
 
-    # 2. forces (pass 1)
-    palm, obj = state.pos[:, 0], state.pos[:, OBJECT_INDEX]
-    v_palm, v_obj = state.vel[:, 0], state.vel[:, OBJECT_INDEX]
-    ground_on = state.ground_on & ~(model.ground_paper & state.collided[:, OBJECT_INDEX])
-    coupled = state.held & ((phase == LIFT) | (phase == CARRY))
+    # 1. phases, from this state's flags
+    phase, lift_start, arm_target = state.phase, state.lift_start, state.arm_target
+    n = _count(phase)
+    if n[APPROACH]:
+        phase = np.where((phase == APPROACH) & collided[:, 0], CLOSE, phase)
+        n = _count(phase)
+    close_rows, done = None, None
+    if n[CLOSE]:
+        close_rows = _subset(n[CLOSE], batch, phase == CLOSE)
+        sub_c = slice(None) if close_rows is None else close_rows
+        done = fingers.done_levels(model, collided[sub_c], finger_q[sub_c], close_rows)
+        all_done = done.all(axis=(0, 2))
+        if _true(all_done):
+            to_lift = np.zeros(batch, dtype=bool)
+            to_lift[sub_c] = all_done
+            phase = np.where(to_lift, LIFT, phase)
+            lift_start = np.where(to_lift, palm[1], lift_start)
+            keep = ~all_done
+            close_rows = np.flatnonzero(keep) if close_rows is None else close_rows[keep]
+            done = done[:, keep]
+            n = _count(phase)
+    if n[LIFT]:
+        to_carry = (phase == LIFT) & (palm[1] - lift_start >= model.lift_height)
+        if _true(to_carry):
+            phase = np.where(to_carry, CARRY, phase)
+            target = np.where(model.has_carry[:, None], model.carry_to, palm.T)
+            arm_target = np.where(to_carry[:, None], target, arm_target)
+            n = _count(phase)
+    if model.any_release and (n[CLOSE] or n[LIFT] or n[CARRY]):
+        to_release = (phase >= CLOSE) & (phase <= CARRY) & (state.t + 0.5 * dt >= model.release_at)
+        if _true(to_release):
+            hold_here = to_release & np.isnan(arm_target[:, 0])
+            arm_target = np.where(hold_here[:, None], palm.T, arm_target)
+            if n[CLOSE] and close_rows is not None:
+                keep = ~to_release[close_rows]
+                close_rows, done = close_rows[keep], done[:, keep]
+            elif n[CLOSE]:
+                keep = ~to_release
+                close_rows, done = np.flatnonzero(keep), done[:, keep]
+            phase = np.where(to_release, RELEASE, phase)
+            n = _count(phase)
+
+    # 2. forces (pass 1), all from the current state
+    ground_on = state.ground_on
+    if model.any_paper_ground:
+        ground_on = ground_on & ~(model.ground_paper & collided[:, OBJECT_INDEX])
     f_obj = forces.object_external(model, obj, v_obj, ground_on)
-    f_arm = _arm_force(model, state, phase, arm_target, coupled, f_obj)
-    f_palm, f_obj_total, mass_adjust = forces.transfer(
-        model, f_arm, f_obj, v_palm, v_obj, coupled, state.inst
-    )
-    loose = ~coupled & contact.may_reach(model, state.vel, state.gap)
-    if loose.any():
-        v_palm_next = v_palm + f_palm * (dt / model.mass[:, 0, None])
-        cancel = contact.cancel_into_hand(model, state.pos, state.vel, state.gap, f_obj_total, v_palm_next)
-        cancel = np.where(loose[:, None], cancel, 0.0)
-        f_obj_total = f_obj_total + cancel
-        stored = mass_adjust + cancel
+    if n[LIFT] or n[CARRY]:
+        coupled = contact.held(collided) & ((phase == LIFT) | (phase == CARRY))
     else:
-        stored = mass_adjust
+        coupled = np.zeros(batch, dtype=bool)
+    f_arm = np.zeros((3, batch))
+    if n[APPROACH]:
+        f = forces.approach_force(model, palm, v_palm, obj, v_obj)
+        f_arm = _blend(n[APPROACH], batch, phase == APPROACH, f, f_arm)
+    if n[CLOSE]:
+        f_arm = _blend(n[CLOSE], batch, phase == CLOSE, forces.stop_force(model, v_palm), f_arm)
+    if n[LIFT]:
+        f_arm = _blend(n[LIFT], batch, phase == LIFT, forces.lift_force(model), f_arm)
+    if n[CARRY] or n[RELEASE]:
+        f = forces.carry_force(model, palm, v_palm, arm_target.T, coupled, f_obj)
+        f_arm = _blend(n[CARRY] + n[RELEASE], batch, phase >= CARRY, f, f_arm)
+    n_coupled = _true(coupled)
+    if n_coupled:
+        f_palm, f_obj_total, stored = forces.transfer(
+            model, f_arm, f_obj, v_palm, v_obj, coupled, state.inst, all_coupled=n_coupled == batch
+        )
+    else:
+        f_palm, f_obj_total, stored = f_arm, f_obj, np.zeros((3, batch))
+    if n_coupled < batch:
+        loose = contact.may_reach(model, v_palm, v_obj, state.gap) & ~coupled
+        n_loose = _true(loose)
+    else:
+        n_loose = 0
+    if n_loose:
+        rows = None if n_loose == batch else np.flatnonzero(loose)
+        sub = slice(None) if rows is None else rows
+        v_next = v_palm[:, sub] + f_palm[:, sub] * model.dt_palm_mass[sub]
+        cancel = contact.cancel_into_hand(
+            pos[:, sub],
+            vel[:, sub],
+            state.gap[sub],
+            f_obj_total[:, sub],
+            v_next,
+            model.object_mass[sub],
+            dt[sub],
+        )
+        if rows is None:
+            f_obj_total, stored = f_obj_total + cancel, stored + cancel
+        else:
+            f_obj_total, stored = f_obj_total.copy(), stored.copy()
+            f_obj_total[:, rows] += cancel
+            stored[:, rows] += cancel
 
     # 3. explicit Euler (pass 2): new velocities from the forces, new positions from the old velocities
     palm_new = palm + v_palm * dt
     obj_new = obj + v_obj * dt
-    v_palm_new = v_palm + f_palm * (dt / model.mass[:, 0, None])
-    v_obj_new = v_obj + f_obj_total * (dt / model.mass[:, OBJECT_INDEX, None])
+    v_palm_new = v_palm + f_palm * model.dt_palm_mass
+    v_obj_new = v_obj + f_obj_total * model.dt_object_mass
 
     # 4. kinematic motion: palm rotation (approach), finger joints (close / release)
-    approach = phase == APPROACH
+    rot = state.rot.transpose(1, 2, 0)  # (3, 3, B)
     euler = state.q[:, 3:FINGER_Q0]
-    rot = state.rot
-    if approach.any():
-        step_angle = np.where(approach, model.aim_rate * model.dt, 0.0)
-        paper = model.rotation_paper
-        if (~paper).any():
-            rot = aim.aim_step(rot, palm_new, obj_new, np.where(paper, 0.0, step_angle))
-            euler = np.where(paper[:, None], euler, matrix_to_euler(rot))
-        if paper.any():
-            euler_p, rot_p = aim.paper_step(euler, model.start_forward, palm_new, obj_new, step_angle)
-            euler = np.where(paper[:, None], euler_p, euler)
-            rot = np.where(paper[:, None, None], rot_p, rot)
-    finger_q = state.q[:, FINGER_Q0:]
-    local = state.local
-    closing = phase == CLOSE
-    opening = phase == RELEASE
-    if closing.any():
-        obj_local = ((obj_new - palm_new)[:, None, :] @ rot)[:, 0, :]  # Rᵀ (o − p)
-        finger_q = fingers.close_fingers(model, finger_q, state.done, obj_local, closing)
-    if opening.any():
-        finger_q = fingers.open_fingers(model, finger_q, opening)
-    if closing.any() or opening.any():
-        local = local_positions(model, finger_q)
+    moved = np.zeros(batch, dtype=bool)  # palm turned or a finger joint moved: recompute Algorithm 2
+    if n[APPROACH]:
+        rows = _subset(n[APPROACH], batch, phase == APPROACH)
+        sub = slice(None) if rows is None else rows
+        rot_a, euler_a, turned = _turn(
+            model, rot[..., sub], euler[sub], palm_new[:, sub], obj_new[:, sub], sub
+        )
+        if _true(turned):
+            if rows is None:
+                rot, euler = rot_a, euler_a
+            else:
+                rot, euler = rot.copy(), euler.copy()
+                rot[..., rows], euler[rows] = rot_a, euler_a
+            moved[sub] = turned
+    local = state.local.transpose(2, 0, 1)  # (3, B, 15)
+    new_q, closed_local = None, None
+    if n[CLOSE]:
+        sub = slice(None) if close_rows is None else close_rows
+        d = obj_new[:, sub] - palm_new[:, sub]
+        obj_local = (d[:, None, :] * rot[..., sub]).sum(axis=0)  # Rᵀ (o − p), (3, n)
+        q_c, local_c = fingers.close_fingers(model, finger_q[sub], done, obj_local, close_rows)
+        new_q = _put(new_q, finger_q, sub, q_c)
+        closed_local = (sub, local_c)
+    if n[RELEASE]:
+        rows = _subset(n[RELEASE], batch, phase == RELEASE)
+        sub = slice(None) if rows is None else rows
+        new_q = _put(new_q, finger_q, sub, fingers.open_fingers(model, finger_q[sub], rows))
+    if new_q is not None:
+        flexed = (new_q != finger_q).any(axis=1)
+        if _true(flexed):
+            moved |= flexed
+            if closed_local is not None and isinstance(closed_local[0], slice):
+                local = closed_local[1]  # the whole batch closed: its chain is already placed
+            else:
+                local = local.copy()
+                if closed_local is not None:
+                    local[:, closed_local[0]] = closed_local[1]
+                opened = flexed & (phase == RELEASE)
+                if _true(opened):
+                    rows = np.flatnonzero(opened)
+                    local[:, rows] = local_components(model, new_q[rows], rows)
+        finger_q = new_q
 
-    # 5. forward kinematics of the phalanges; their velocity, force and stored force
-    hand = palm_new[:, None, :] + local @ np.swapaxes(rot, 1, 2)
-    pos = np.concatenate([hand, obj_new[:, None, :]], axis=1)
-    vel = np.concatenate([(hand - state.pos[:, :OBJECT_INDEX]) / dt[:, None], v_obj_new[:, None, :]], axis=1)
-    vel[:, 0] = v_palm_new
-    force = np.empty_like(pos)
-    force[:, :OBJECT_INDEX] = f_palm[:, None, :]
-    force[:, OBJECT_INDEX] = f_obj_total
-    stored_force = np.empty_like(pos)
-    stored_force[:, :OBJECT_INDEX] = -stored[:, None, :]
-    stored_force[:, OBJECT_INDEX] = stored
+    # 5. forward kinematics of the phalanges (or their translation with the palm); velocity, forces
+    pos_new = np.empty((3, batch, OBJECT_INDEX + 1))
+    hand_old = pos[:, :, :N_HAND]
+    count = _true(moved)
+    if count == batch:
+        pos_new[:, :, :N_HAND] = world_components(palm_new, rot, local)
+    else:
+        np.add(hand_old, (palm_new - palm)[:, :, None], out=pos_new[:, :, :N_HAND])
+        if count:
+            rows = np.flatnonzero(moved)
+            pos_new[:, rows, :N_HAND] = world_components(palm_new[:, rows], rot[..., rows], local[:, rows])
+    pos_new[:, :, OBJECT_INDEX] = obj_new
+    vel_new = np.empty_like(pos_new)
+    np.subtract(pos_new[:, :, :N_HAND], hand_old, out=vel_new[:, :, :N_HAND])
+    vel_new[:, :, :N_HAND] /= dt[:, None]
+    vel_new[:, :, 0] = v_palm_new
+    vel_new[:, :, OBJECT_INDEX] = v_obj_new
+    force = np.empty_like(pos_new)
+    force[:, :, :N_HAND] = f_palm[:, :, None]
+    force[:, :, OBJECT_INDEX] = f_obj_total
+    stored_force = np.empty_like(pos_new)
+    stored_force[:, :, :N_HAND] = -stored[:, :, None]
+    stored_force[:, :, OBJECT_INDEX] = stored
 
     # 6. contacts of the new positions
-    gap = contact.gaps(model, pos)
-    collided = contact.contact_flags(model, gap)
+    gap = contact.gaps_components(model, pos_new)
+    q = np.empty((batch, FINGER_Q0 + finger_q.shape[1]))
+    q[:, :3] = palm_new.T
+    q[:, 3:FINGER_Q0] = euler
+    q[:, FINGER_Q0:] = finger_q
     return State(
-        t=state.t + model.dt,
+        t=state.t + dt,
         phase=phase,
-        pos=pos,
-        vel=vel,
-        force=force,
-        stored_force=stored_force,
-        collided=collided,
+        pos=pos_new.transpose(1, 2, 0),
+        vel=vel_new.transpose(1, 2, 0),
+        force=force.transpose(1, 2, 0),
+        stored_force=stored_force.transpose(1, 2, 0),
+        collided=contact.contact_flags(model, gap),
         gap=gap,
-        q=np.concatenate([palm_new, euler, finger_q], axis=1),
-        rot=rot,
-        local=local,
-        done=fingers.joints_done(model, collided, finger_q),
-        held=contact.held(collided),
+        q=q,
+        rot=rot.transpose(2, 0, 1),
+        local=local.transpose(1, 2, 0),
         inst=~coupled,
         ground_on=ground_on,
         lift_start=lift_start,
         arm_target=arm_target,
     )
+
+
+def _put(out: np.ndarray | None, base: np.ndarray, rows, part: np.ndarray) -> np.ndarray:
+    """``base`` (batch first) with ``rows`` replaced by ``part`` (into ``out`` if it is a copy already)."""
+    if isinstance(rows, slice):
+        return part
+    if out is None:
+        out = base.copy()
+    out[rows] = part
+    return out
+
+
+def _turn(model: Model, rot, euler, palm, obj, sub) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Palm rotation for approaching scenarios ``sub``: (rotation (3, 3, n), Euler (n, 3), turned (n,))."""
+    step_angle = model.aim_step[sub]
+    if model.any_paper_rotation:
+        paper = model.rotation_paper[sub]
+    if not model.all_paper_rotation:
+        angle = np.where(paper, 0.0, step_angle) if model.any_paper_rotation else step_angle
+        rot_new, turned = aim.aim_step(rot, palm, obj, angle)
+        if _true(turned):
+            euler = np.where(turned[:, None], matrix_to_euler(rot_new.transpose(2, 0, 1)), euler)
+        rot = rot_new
+    else:
+        turned = np.zeros(euler.shape[0], dtype=bool)
+    if model.any_paper_rotation:
+        angle = np.where(paper, step_angle, 0.0)
+        euler_p, rot_p = aim.paper_step(euler, model.start_forward[sub].T, palm, obj, angle)
+        changed = paper & (euler_p != euler).any(axis=1)
+        euler = np.where(paper[:, None], euler_p, euler)
+        rot = np.where(paper, rot_p, rot)
+        turned = turned | changed
+    return rot, euler, turned
