@@ -1,0 +1,201 @@
+"""The drive loop over the real SDK buses and the emulator's pty, surviving what real buses do.
+
+- 1 % dropped and 1 % corrupted replies over a few thousand cycles (Dynamixel 2.0 and Feetech STS):
+  the drive completes, each fault is retried and counted, no stale value is logged as fresh (every
+  ``ok.<id>=1`` row carries exactly the position and load the servo showed that cycle), and no goal
+  outside the limits ever reaches a servo (the emulator checks every write).
+- What one cycle costs on the wire: one sync write and two sync reads (position, load), nothing else.
+
+The emulator runs on a frozen clock, so its servos stay wherever the test puts them: before each
+cycle the test moves every servo to a position (and load) unique to that cycle, which makes a stale
+value impossible to mistake for a fresh one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bridge.buses.mock import ManualClock
+from bridge.drive import DriveConfig, Driver, bus_for
+from bridge.drivelog import DriveLogWriter, Targets
+from bridge.emulator import Emulator
+from bridge.handfile import Hand, load_hand, parse_hand
+from bridge.sources import ReplaySource, Target, TargetSource
+from bridge.wire.sizes import sync_read_bytes, sync_write_bytes
+from sim.csvlog import read_csv_log
+from sim.names import JOINT_INDEX, JOINTS
+
+DT = 0.01
+
+# Five XL330 on one Protocol 2.0 bus: the index finger and two middle-finger joints.
+DXL5 = """\
+# dxl5: a small Protocol 2.0 test hand (index finger + middle MCP/PIP), one XL330 per joint.
+name: dxl5
+buses:
+  main: {protocol: dynamixel2, port: /dev/ttyUSB0, baud: 1000000}
+speed_limit: 4.0
+joints:
+  index_proximal_x:      [-0.3, 1.6]
+  index_intermediate_x:  [0.0, 1.9]
+  index_distal_x:        [0.0, 1.4]
+  middle_proximal_x:     [-0.3, 1.6]
+  middle_intermediate_x: [0.0, 1.9]
+unmapped: [palm, thumb, ring, pinky, index_proximal_y, middle_proximal_y, middle_distal_x]
+servos:
+  - {id: 1, model: xl330-m288, bus: main, name: index_mcp, joints: {index_proximal_x: 1.0},
+     calibration: {zero: 2048, direction: 1, min: 1800, max: 3200}, load_threshold: 300}
+  - {id: 2, model: xl330-m288, bus: main, joints: {index_intermediate_x: 1.0},
+     calibration: {zero: 2048, direction: -1, min: 700, max: 2100}}
+  - {id: 3, model: xl330-m288, bus: main, joints: {index_distal_x: 1.0},
+     calibration: {zero: 2048, direction: 1, min: 2000, max: 3000}}
+  - {id: 4, model: xl330-m288, bus: main, joints: {middle_proximal_x: 1.0},
+     calibration: {zero: 2048, direction: 1, min: 1800, max: 3200}}
+  - {id: 5, model: xl330-m288, bus: main, joints: {middle_intermediate_x: 1.0},
+     calibration: {zero: 2048, direction: 1, min: 2000, max: 3300}}
+"""
+
+
+def hand_named(name: str) -> Hand:
+    return parse_hand(DXL5, "dxl5.yaml") if name == "dxl5" else load_hand(name)
+
+
+def sweep(hand: Hand, n: int) -> Targets:
+    """n cycles of every mapped joint sweeping its whole range (and a little beyond, to be clamped)."""
+    q = np.zeros((n, len(JOINTS)))
+    phase = np.sin(np.arange(n) * 0.02)
+    for j in hand.mapped_joints:
+        lo, hi = hand.joint_limits[j]
+        q[:, JOINT_INDEX[j]] = (lo + hi) / 2 + 0.55 * (hi - lo) * phase
+    return Targets("<sweep>", np.arange(n) * DT, q, ["close"] * n, list(JOINTS))
+
+
+class Scripted(TargetSource):
+    """Wraps a source; before cycle k (k = 0 is the first target, read before the ramp) it calls
+    ``hook(k)``, which moves the emulated servos."""
+
+    def __init__(self, inner: TargetSource, hook):
+        self.inner, self.hook, self.k = inner, hook, 0
+        self.dt, self.total, self.description = inner.dt, inner.total, "scripted"
+
+    def next(self) -> Target | None:
+        self.hook(self.k)
+        self.k += 1
+        return self.inner.next()
+
+
+def position(hand: Hand, sid: int, k: int) -> int:
+    """Where servo ``sid`` is during trajectory cycle ``k``: inside its range, never twice in a row."""
+    cal = hand.servo(sid).calibration
+    return cal.min + (7 * k + 13 * sid) % (cal.max - cal.min)
+
+
+def load(sid: int, k: int) -> int:
+    return 1 + (3 * k + sid) % 200  # below every load threshold: no contact holds
+
+
+@pytest.mark.slow  # ~10 s each: every dropped or corrupted reply waits out the 20 ms reply timeout
+@pytest.mark.parametrize(("hand_name", "cycles"), [("dxl5", 2000), ("tendon5", 2000)])
+def test_lossy_link_drive_completes_without_stale_values_or_bad_goals(tmp_path, hand_name, cycles):
+    hand = hand_named(hand_name)
+    emu = Emulator.from_hand(hand, faults="drop=0.01,corrupt=0.01,seed=11", clock=ManualClock(5.0))
+    killed = 3  # servo 3 also misses one whole cycle: its read fails after every retry
+
+    def hook(k):
+        emu.kill(killed, dead=(k == 700))
+        for s in hand.servos:
+            emu.set_position(s.id, position(hand, s.id, k))
+            emu.set_load(s.id, load(s.id, k))
+
+    with emu:
+        hand = hand.with_port(emu.port)
+        buses = {name: bus_for(hand, name, timeout_s=0.02) for name in hand.buses}
+        log_path = tmp_path / "lossy.csv"
+        with DriveLogWriter(log_path, hand.ids, {"test": "lossy"}) as log:
+            driver = Driver(
+                hand,
+                buses,
+                Scripted(ReplaySource(sweep(hand, cycles), DT), hook),
+                config=DriveConfig(realtime=False, stale_limit_s=1.0),
+                log=log,
+            )
+            result = driver.run()
+        (bus,) = buses.values()
+
+        # the drive completed and left torque off
+        assert result.stopped_by == "end" and result.cycles == cycles
+        assert not any(s.torque for s in emu.servos)
+
+        # each fault was retried and counted, per servo
+        dropped, corrupted = emu.counters["dropped"], emu.counters["corrupted"]
+        assert dropped > 0.5 * 0.01 * emu.counters["replies"] and corrupted > 0
+        for s in emu.servos:
+            faults = s.counters["dropped"] + s.counters["corrupted"]
+            assert bus.stats.attempt_failures[s.id] >= faults > 0
+        assert bus.stats.retries >= dropped + corrupted
+
+        # no goal outside the limits ever reached a servo, and every cycle's goals arrived
+        assert emu.violations == []
+        for s in emu.servos:
+            lo, hi = s.limits
+            assert all(lo <= g.value <= hi and g.accepted for g in s.goal_writes)
+        assert len(emu.servo(1).goal_writes) == result.ramp_cycles + cycles + 1
+
+    # the log: every fresh value is the one the servo showed that cycle; failed reads are empty
+    rows = read_csv_log(log_path)
+    assert rows.warnings == [] and len(rows.rows) == result.ramp_cycles + cycles
+    phases = rows.column("phase")
+    trajectory = [i for i, p in enumerate(phases) if p != "ramp"]
+    assert len(trajectory) == cycles
+    failed_reads = 0
+    for s in hand.servos:
+        ok, pos, ld = (rows.column(f"{c}.{s.id}") for c in ("ok", "pos", "load"))
+        for row, phase in enumerate(phases):
+            k = 0 if phase == "ramp" else row - trajectory[0]  # ramp rows come first, at cycle 0's pose
+            if ok[row] == "1":
+                assert int(pos[row]) == position(hand, s.id, k), (s.id, row)
+                assert ld[row] == "" or int(ld[row]) == load(s.id, k), (s.id, row)
+            else:
+                assert ok[row] == "0" and pos[row] == "" and ld[row] == ""
+                failed_reads += phase != "ramp"
+        if s.id == killed:
+            assert ok[trajectory[0] + 700] == "0"
+    assert failed_reads == result.read_failures >= 1
+
+
+@pytest.mark.parametrize("hand_name", ["dxl5", "tendon5"])
+def test_one_cycle_costs_one_sync_write_and_two_sync_reads(hand_name):
+    """Reading load as well as position each cycle: exactly one more sync read on the wire (what the
+    contact check needs), no per-servo traffic."""
+    hand = hand_named(hand_name)
+    protocol = next(iter(hand.buses.values())).protocol
+    n = len(hand.servos)
+    marks: dict[int, tuple[int, int]] = {}
+    holder: dict[str, object] = {}
+
+    def hook(k):
+        if k in (10, 60):
+            stats = holder["bus"].stats
+            marks[k] = (stats.bytes_written + stats.bytes_read, stats.packets_sent)
+
+    with Emulator.from_hand(hand, clock=ManualClock(5.0)) as emu:
+        hand = hand.with_port(emu.port)
+        buses = {name: bus_for(hand, name) for name in hand.buses}
+        holder["bus"] = next(iter(buses.values()))
+        driver = Driver(
+            hand,
+            buses,
+            Scripted(ReplaySource(sweep(hand, 80), DT), hook),
+            config=DriveConfig(realtime=False),
+        )
+        assert driver.run().stopped_by == "end"
+    (b10, p10), (b60, p60) = marks[10], marks[60]
+    pos_len = 4 if protocol == "dynamixel2" else 2
+    load_len = 2
+    per_cycle = (
+        sync_write_bytes(protocol, n, pos_len)
+        + sync_read_bytes(protocol, n, pos_len)
+        + sync_read_bytes(protocol, n, load_len)
+    )
+    assert (b60 - b10) == 50 * per_cycle
+    assert (p60 - p10) == 50 * 3
