@@ -248,6 +248,9 @@ class Driver:
         missing = [sid for sid, r in positions.items() if not r.ok]
         if missing:
             raise self._fault(f"no present position at start-up ({positions[missing[0]].error})", missing[0])
+        now = self.clock()
+        for sid in positions:  # the stale clock starts here: a servo silent from the first cycle on stops
+            self._last_fresh[sid] = now
         return {sid: int(r.value) for sid, r in positions.items()}  # type: ignore[arg-type]
 
     def _read_positions_only(self) -> tuple[dict[int, Reading], dict[int, Reading]]:

@@ -60,13 +60,23 @@ def drive(hand: str, port: str, log, *extra: str) -> int:
     return main([*args, "--set", "duration=2", *extra])
 
 
-@pytest.mark.parametrize(("hand_name", "dead", "joint"), [("dxl5", 3, "index_distal_x"), ("tendon5", 2, "")])
-def test_a_servo_that_stops_answering_stops_the_run_naming_it(tmp_path, capsys, dxl5, hand_name, dead, joint):
+def first_cycle_packet(hand) -> int:
+    """The bus packet number of the first drive cycle's sync write: after a ping per servo (PING +
+    READ of the model number on Feetech), the present-pose sync read, the first goal, torque on."""
+    n = len(hand.servos)
+    pings = n if next(iter(hand.buses.values())).protocol == "dynamixel2" else 2 * n
+    return pings + 1 + 1 + n + 1
+
+
+@pytest.mark.parametrize("when", ["first-cycle", "mid-run"])
+@pytest.mark.parametrize(("hand_name", "dead"), [("dxl5", 3), ("tendon5", 2)])
+def test_a_servo_that_stops_answering_stops_the_run_naming_it(tmp_path, capsys, dxl5, hand_name, dead, when):
     hand_arg = dxl5 if hand_name == "dxl5" else hand_name
     hand = load_hand(hand_arg)
-    joint = joint or "+".join(hand.servo(dead).joints)
+    joint = "+".join(hand.servo(dead).joints)
+    packet = first_cycle_packet(hand) if when == "first-cycle" else 300
     log = tmp_path / "dead.csv"
-    with Emulator.from_hand(hand, faults=f"dead={dead}@300") as emu:
+    with Emulator.from_hand(hand, faults=f"dead={dead}@{packet}") as emu:
         code = drive(hand_arg, emu.port, log)
         err = capsys.readouterr().err
         # torque is off on every servo that still answers; the dead one never heard the order
@@ -85,11 +95,14 @@ def test_a_servo_that_stops_answering_stops_the_run_naming_it(tmp_path, capsys, 
     event = rows.column("event")[-1]
     assert event.startswith(f"fault: servo {dead} (") and joint in event and "stopped answering" in event
     assert event.endswith("torque off FAILED on 1 servo(s)")
-    # bounded: the servo died at the bus's 300th packet (3 packets a cycle: goals, positions, loads);
-    # the first cycle without its position waits out every retry (> 0.1 s, the stale limit) and stops
-    # the run, so the stop row directly follows the last cycle in which it answered
+    # bounded: the first cycle without its position waits out every retry (> 0.1 s, the stale limit)
+    # and stops the run, so the stop row directly follows the last cycle in which it answered (3
+    # packets a cycle: goals, positions, loads)
     before = rows.column(f"ok.{dead}")[:-1]
-    assert set(before) == {"1"} and 50 < len(before) <= 100
+    if when == "first-cycle":
+        assert before == []
+    else:
+        assert set(before) == {"1"} and 50 < len(before) <= 100
 
 
 @pytest.mark.parametrize(
