@@ -6,25 +6,14 @@ import argparse
 import json
 import sys
 
+from . import _shared
+
 NAME = "simulate"
 HELP = "Run one grasp scenario and report its evaluation (table, or --json)."
 
 
 def configure(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--scenario",
-        metavar="FILE",
-        default=None,
-        help="scenario YAML file or shipped name (default: default)",
-    )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        metavar="KEY=VALUE",
-        action="append",
-        default=[],
-        help="override a scenario key, e.g. --set object.mass=2 (repeatable)",
-    )
+    _shared.add_scenario(p)
     p.add_argument(
         "--log",
         metavar="FILE.csv",

@@ -11,20 +11,14 @@ from typing import Any
 
 import yaml
 
+from . import _shared
+
 NAME = "sweep"
 HELP = "Run a grid of scenario parameters as one batch and write a CSV of metrics per scenario."
 
 
 def configure(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scenario", metavar="FILE", default=None, help="base scenario (default: default)")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        metavar="KEY=VALUE",
-        action="append",
-        default=[],
-        help="override a key of the base scenario (repeatable)",
-    )
+    _shared.add_scenario(p)
     p.add_argument(
         "--grid",
         metavar="KEY=V1,V2,...",
