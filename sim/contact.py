@@ -77,14 +77,17 @@ def cancel_into_hand(
     ``mass``: ``(n,)`` object mass (kg); ``dt``: ``(n,)`` s.
 
     This step's moves are already fixed by explicit Euler (old velocities), so the contact acts on the
-    next move: with ``g'`` the gap after this step's move, ``v'`` the object's velocity after it and
+    next move: with ``g'`` the gap after this step's move (object and palm each moving by their current
+    velocity; the hand spheres move with the palm), ``v'`` the object's velocity after it and
     ``u = (v' − v_palm') · n_i`` the normal approach speed (n_i from the sphere's centre to the
     object's), the part of u that would close more than the gap is removed:
     ``ΔF = −m · min(0, u + max(g', 0)/dt) · n_i / dt``. It only ever pushes the object out.
     """
     normal = pos[:, :, OBJECT_INDEX, None] - pos[:, :, :N_HAND]  # (3, n, 15)
     normal /= np.maximum(np.sqrt((normal * normal).sum(axis=0)), 1e-12)
-    gap_next = gap + ((vel[:, :, OBJECT_INDEX, None] - vel[:, :, :N_HAND]) * normal).sum(axis=0) * dt[:, None]
+    gap_next = (
+        gap + (((vel[:, :, OBJECT_INDEX] - vel[:, :, 0])[:, :, None]) * normal).sum(axis=0) * dt[:, None]
+    )
     v_pred = vel[:, :, OBJECT_INDEX] + obj_force * (dt / mass)
     rel = ((v_pred - palm_vel_next)[:, :, None] * normal).sum(axis=0)
     into = np.minimum(rel + np.maximum(gap_next, 0.0) / dt[:, None], 0.0)  # (n, 15)

@@ -12,10 +12,17 @@ The hand is weightless (the arm holds it); what moves the palm is the arm's forc
   the lift ended: hover): desired speed ``min(carry_speed, distance / 0.1 s)``; when the object is held
   the controller moves the pair and supports the object's weight; ``|F| ≤ hand.lift_force``.
 
-The object feels gravity and the ground spring ``F_y = k·(r − y) − c·v_y`` while ``y < r`` (the
-paper's k = 1000 N/m, damping 20 N·s/m), clamped at 0 so the ground pushes but never pulls, plus
-Coulomb friction against its horizontal velocity, ``μ·F_y`` (``ground_spring.friction``; 0 is the
-paper's frictionless ground), never more than stops it within the step.
+The object feels gravity and the paper's ground spring (k = 1000 N/m, damping c = 20 N·s/m) while
+it is below y = r, ``F_y = k·(r − y') − c·v_y'``, evaluated at the end of the step (y' after this step's
+move, v_y' the velocity the step gives it): for this one stiff force the update is backward Euler in
+the object's own height, ``F_y = (k·(r − y') − c·(v_y + g·dt)) / (1 + c·dt/m)`` (while held, m and
+the other forces are those of the hand–object pair, so its equilibrium is k·depth = weight − lift).
+Plain forward Euler has ω·dt ≈ 1 for a 0.1 kg object, overshoots, lifts off the ground and bounces
+(or diverges just above the mass sim.scenario accepts); evaluated this way the contact is stable and
+settles for any mass.
+The force is clamped at 0 (the ground pushes, never pulls). Coulomb friction ``μ·F_y``
+(``ground_spring.friction``; 0 is the paper's frictionless ground) acts against the horizontal
+velocity, never more than stops it within the step.
 
 Force transfer (Algorithm 3, made Newton-correct). While the object is held in lift, carry (not
 release), hand and object move as one body without being attached: each keeps its own external force
@@ -43,17 +50,35 @@ def _norm(v: np.ndarray) -> np.ndarray:
     return np.sqrt((v * v).sum(axis=0))
 
 
-def object_external(model, obj: np.ndarray, v_obj: np.ndarray, ground_on: np.ndarray) -> np.ndarray:
-    """Gravity, the ground spring and ground friction on the object, ``(3, B)`` N."""
+def object_external(
+    model,
+    obj: np.ndarray,
+    v_obj: np.ndarray,
+    ground_on: np.ndarray,
+    mass: np.ndarray | None = None,
+    push: np.ndarray | None = None,
+) -> np.ndarray:
+    """Gravity, the ground spring and ground friction on the object, ``(3, B)`` N (see the module doc).
+
+    ``mass`` (B,): the mass that moves with the object (m_o, or m_h + m_o while held); ``push`` (B,):
+    other vertical force on that body (the arm's lift force while held). Both only enter the
+    end-of-step velocity the spring's damping acts on; default: the object alone.
+    """
     force = model.weight_c.copy()
-    depth = model.object_radius - obj[1]
+    dt = model.dt
+    depth = model.object_radius - (obj[1] + v_obj[1] * dt)  # below the ground after this step's move
     touching = ground_on & (depth > 0.0)
     if touching.tobytes().count(1):
-        spring = np.maximum(model.spring_k * depth - model.spring_damping * v_obj[1], 0.0) * touching
+        m = model.object_mass if mass is None else mass
+        other = force[1] if push is None else force[1] + push
+        # F = k·d' − c·v' with v' = v + (F_other + F)·dt/m, solved for F (backward Euler in y)
+        damping = model.spring_damping
+        spring = (model.spring_k * depth - damping * (v_obj[1] + other * dt / m)) / (1.0 + damping * dt / m)
+        spring = np.maximum(spring, 0.0) * touching
         force[1] += spring
         vx, vz = v_obj[0], v_obj[2]
         speed = np.sqrt(vx * vx + vz * vz)
-        friction = np.minimum(model.ground_friction * spring, model.object_mass * speed / model.dt)
+        friction = np.minimum(model.ground_friction * spring, m * speed / dt)
         friction /= np.maximum(speed, 1e-12)
         force[0] -= friction * vx
         force[2] -= friction * vz

@@ -120,11 +120,16 @@ def step(model: Model, state: State) -> State:
     ground_on = state.ground_on
     if model.any_paper_ground:
         ground_on = ground_on & ~(model.ground_paper & collided[:, OBJECT_INDEX])
-    f_obj = forces.object_external(model, obj, v_obj, ground_on)
     if n[LIFT] or n[CARRY]:
         coupled = contact.held(collided) & ((phase == LIFT) | (phase == CARRY))
     else:
         coupled = np.zeros(batch, dtype=bool)
+    if _true(coupled):  # the ground spring's damping sees the pair (and the lift force) move
+        mass = np.where(coupled, model.total_mass, model.object_mass)
+        push = np.where(coupled & (phase == LIFT), model.lift_force, 0.0)
+        f_obj = forces.object_external(model, obj, v_obj, ground_on, mass, push)
+    else:
+        f_obj = forces.object_external(model, obj, v_obj, ground_on)
     f_arm = np.zeros((3, batch))
     if n[APPROACH]:
         f = forces.approach_force(model, palm, v_palm, obj, v_obj)

@@ -1,0 +1,142 @@
+"""Force transfer (Algorithm 3 made Newton-correct), lift, carry, release and the ground."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from sim.model import build_model
+from sim.names import OBJECT_INDEX, PHASES
+from sim.run import simulate
+from sim.scenario import load_scenario
+from sim.state import initial_state
+from sim.step import step
+
+LIFT, CARRY, RELEASE = (PHASES.index(p) for p in ("lift", "carry", "release"))
+
+
+def run(name, *overrides):
+    return simulate([load_scenario(name, list(overrides))], record=True)
+
+
+@pytest.mark.parametrize(("mass", "lift_force"), [(0.5, 12.0), (1.0, 20.0), (0.2, 5.0)])
+def test_common_acceleration_is_newtons(mass, lift_force):
+    """While lifting clear of the ground: a = (F_lift − m_o·g)/(m_h + m_o) for palm and object, to 1%."""
+    r = run("default", f"object.mass={mass}", f"hand.lift_force={lift_force}")
+    tr = r.trajectory
+    dt = 0.01
+    y_obj = tr.pos[:, 0, OBJECT_INDEX, 1]
+    clear = (tr.phase[:, 0] == LIFT) & (y_obj > 0.04 + 1e-6)
+    rows = np.flatnonzero(clear[:-1] & clear[1:])
+    assert len(rows) >= 5
+    expected = (lift_force - mass * 9.8) / (1.0 + mass)
+    vel = r.trajectory.pos  # positions; accelerations from second differences of positions
+    for part in (0, OBJECT_INDEX):
+        y = vel[:, 0, part, 1]
+        acc = (y[rows + 1][1:] - 2 * y[rows + 1][:-1] + y[rows][:-1]) / dt**2
+        inner = acc[1:-1] if len(acc) > 3 else acc
+        assert_allclose(inner, expected, rtol=0.01)
+    m = r.metrics[0]
+    assert m.drift < 1e-9 and m.lifted
+
+
+def test_inst_equalises_the_velocities_on_the_first_coupled_step():
+    model = build_model(load_scenario("default"))
+    s = initial_state(model)
+    while PHASES[s.phase[0]] != "lift":
+        s = step(model, s)
+    # back to the last closing state, with different velocities: the first coupled step (inst) sets
+    # both to the common, momentum-weighted velocity and then accelerates them together
+    s = initial_state(model)
+    first = int(np.argmax(simulate([load_scenario("default")], record=True).trajectory.phase[:, 0] == LIFT))
+    for _ in range(first - 1):
+        s = step(model, s)
+    vel = s.vel.copy()
+    vel[0, 0] = [0.0, 0.1, 0.0]
+    vel[0, OBJECT_INDEX] = [0.0, -0.05, 0.0]
+    s = replace(s, vel=vel, inst=np.array([True]))
+    s2 = step(model, s)
+    assert PHASES[s2.phase[0]] == "lift" and not s2.inst[0]
+    assert_allclose(s2.vel[0, 0], s2.vel[0, OBJECT_INDEX], atol=1e-12)
+    common = (1.0 * vel[0, 0] + 0.5 * vel[0, OBJECT_INDEX]) / 1.5
+    external = s2.force[0, 0] + s2.force[0, OBJECT_INDEX]  # the inst and transfer terms cancel in the sum
+    assert_allclose(s2.vel[0, 0], common + external / 1.5 * 0.01, atol=1e-12)
+    assert external[1] >= 12.0 - 0.5 * 9.8 - 1e-9  # lift force + weight + the ground's (non-negative) push
+    # equal and opposite transfer: the stored (transferred) forces of palm and object cancel
+    assert_allclose(s2.stored_force[0, 0], -s2.stored_force[0, OBJECT_INDEX])
+    assert np.linalg.norm(s2.stored_force[0, OBJECT_INDEX]) > 1.0
+
+
+def test_heavy_object_stays_on_the_ground_and_holds_the_hand_down():
+    r = run("heavy_object")
+    m = r.metrics[0]
+    assert 12.0 < 2.0 * 9.8  # the lift force is below the weight
+    assert not m.lifted and m.grasped and m.final_phase == "lift"
+    y = r.trajectory.pos[:, 0, OBJECT_INDEX, 1]
+    # the sudden pull makes the pair spring back off the soft ground (k = 1000 N/m, pressed 19.6 mm)
+    # by about a millimetre at most, then it settles pressed into it: F_lift + spring = weight
+    assert y.max() < 0.04 + 0.002
+    assert_allclose(y[-50:], 0.04 - (2.0 * 9.8 - 12.0) / 1000.0, atol=2e-4)
+    assert m.palm_rise < 0.25 * 0.10  # far from the lift height
+    assert m.drift < 2e-3
+
+
+def test_gravity_off_object_floats_until_grasped_then_moves_with_the_hand():
+    r = run("gravity_off")
+    tr = r.trajectory
+    approach = tr.phase[:, 0] == PHASES.index("approach")
+    assert_allclose(tr.pos[approach, 0, OBJECT_INDEX], np.tile([0.05, 0.12, 0.28], (approach.sum(), 1)))
+    m = r.metrics[0]
+    assert m.grasped and m.lifted and m.drift < 1e-9
+    lift = np.flatnonzero(tr.phase[:, 0] == LIFT)
+    y = tr.pos[lift, 0, OBJECT_INDEX, 1]
+    acc = (y[2:] - 2 * y[1:-1] + y[:-2]) / 0.01**2
+    assert_allclose(acc[1:-1], 12.0 / 1.5, rtol=0.01)
+
+
+def test_release_drops_the_object_to_the_ground():
+    r = run("release")
+    m = r.metrics[0]
+    assert m.release_time == pytest.approx(4.0, abs=0.011)
+    assert m.grasped and m.lifted  # held until it was let go
+    final = r.final
+    assert PHASES[final.phase[0]] == "release"
+    y = final.pos[0, OBJECT_INDEX, 1]
+    assert y == pytest.approx(0.04 - 0.5 * 9.8 / 1000.0, abs=5e-4)  # resting on the ground spring
+    assert np.linalg.norm(final.vel[0, OBJECT_INDEX]) < 1e-3
+    assert not final.collided[0].any()
+    # it fell: the object dropped by about the height it had been carried to
+    tr = r.trajectory
+    at_release = int(np.argmax(tr.phase[:, 0] == RELEASE))
+    assert tr.pos[at_release, 0, OBJECT_INDEX, 1] - y > 0.09
+
+
+def test_ground_paper_switches_the_spring_off_at_first_contact():
+    support = run("default")
+    paper = run("default", "ground=paper")
+    assert support.final.ground_on[0]
+    assert not paper.final.ground_on[0]
+    # without the ground, only the grasp holds the object; it cannot rest on the spring
+    contact = int(np.argmax(paper.trajectory.contact[:, 0, OBJECT_INDEX]))
+    assert (
+        paper.trajectory.pos[contact:, 0, OBJECT_INDEX, 1].min()
+        < support.trajectory.pos[:, 0, OBJECT_INDEX, 1].min()
+    )
+
+
+def test_carry_moves_the_object_with_the_hand():
+    r = run("default")
+    m = r.metrics[0]
+    assert_allclose(r.final.pos[0, 0], [0.0, 0.30, 0.15], atol=2e-3)
+    assert m.drift < 1e-9
+    assert m.object_rise == pytest.approx(m.palm_rise, abs=1e-9)
+
+
+def test_lift_without_a_grasp_leaves_the_object():
+    """Not held (nothing but the palm touches): no transfer, the palm rises alone."""
+    sc = load_scenario("default", ["hand.finger_rate=0.01", "duration=2.5"])  # fingers barely move
+    r = simulate([sc], record=True)
+    assert PHASES[r.final.phase[0]] == "close"  # they never finish closing, so no lift
+    m = r.metrics[0]
+    assert m.close_time is None and not m.grasped and m.drift is None
