@@ -29,8 +29,13 @@ assert list(THUMB) == [1, 2] and list(OPPOSING) == list(range(3, N_HAND))
 
 def gaps_components(model, pos: np.ndarray) -> np.ndarray:
     """Surface gaps ``(B, 15)`` (m) of the hand particles to the object; ``pos``: ``(3, B, 16)``."""
-    diff = pos[:, :, :N_HAND] - pos[:, :, OBJECT_INDEX, None]
-    return np.sqrt((diff * diff).sum(axis=0)) - model.reach
+    d = pos[:, :, :N_HAND] - pos[:, :, OBJECT_INDEX, None]
+    d *= d
+    out = d[0] + d[1]
+    out += d[2]
+    np.sqrt(out, out=out)
+    out -= model.reach
+    return out
 
 
 def gaps(model, pos: np.ndarray) -> np.ndarray:

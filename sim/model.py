@@ -100,6 +100,7 @@ class Model:
     finger_step_cos: np.ndarray  # (B,)
     finger_step_sin: np.ndarray  # (B,)
     aim_step: np.ndarray  # (B,) rad, aim_rate · dt
+    inv_dt: np.ndarray  # (B,) 1/dt
     dt_palm_mass: np.ndarray  # (B,) dt / m_h
     dt_object_mass: np.ndarray  # (B,) dt / m_o
     weight_c: np.ndarray  # (3, B) N, gravity on the object, component-first
@@ -234,6 +235,7 @@ def build_model(scenarios: Scenario | Sequence[Scenario]) -> Model:
         finger_step_cos=np.cos(finger_rate * dt),
         finger_step_sin=np.sin(finger_rate * dt),
         aim_step=aim_rate * dt,
+        inv_dt=1.0 / dt,
         dt_palm_mass=dt / mass[:, 0],
         dt_object_mass=dt / mass[:, OBJECT_INDEX],
         weight_c=np.array(

@@ -17,7 +17,7 @@ Order (the paper's Algorithm 1, with Algorithms 2–5 in their places):
    position change over dt and their force/stored force are the palm's (the paper: "the force of the
    palm particle"). While no finger joint moves, the chain's end effectors in the palm frame are reused
    (the paper's point that they need no recomputation during the palm's dynamic motion).
-6. **Contacts** of the new positions (gaps, flags, done joints, held) are stored in the new state.
+6. **Contacts** of the new positions (gaps and contact flags) are stored in the new state.
 
 Performance. Phase-specific work (aiming, finger contact, forward kinematics, the object's contact
 cancellation) runs only on the scenarios that need it: the whole batch when all of them do (always
@@ -226,20 +226,18 @@ def step(model: Model, state: State) -> State:
         finger_q = new_q
 
     # 5. forward kinematics of the phalanges (or their translation with the palm); velocity, forces
-    pos_new = np.empty((3, batch, OBJECT_INDEX + 1))
-    hand_old = pos[:, :, :N_HAND]
     count = _true(moved)
     if count == batch:
+        pos_new = np.empty((3, batch, OBJECT_INDEX + 1))
         pos_new[:, :, :N_HAND] = world_components(palm_new, rot, local)
-    else:
-        np.add(hand_old, (palm_new - palm)[:, :, None], out=pos_new[:, :, :N_HAND])
+    else:  # translate everything with the palm (whole rows: contiguous), then place what moved
+        pos_new = pos + (palm_new - palm)[:, :, None]
         if count:
             rows = np.flatnonzero(moved)
             pos_new[:, rows, :N_HAND] = world_components(palm_new[:, rows], rot[..., rows], local[:, rows])
     pos_new[:, :, OBJECT_INDEX] = obj_new
-    vel_new = np.empty_like(pos_new)
-    np.subtract(pos_new[:, :, :N_HAND], hand_old, out=vel_new[:, :, :N_HAND])
-    vel_new[:, :, :N_HAND] /= dt[:, None]
+    vel_new = pos_new - pos
+    vel_new *= model.inv_dt[:, None]
     vel_new[:, :, 0] = v_palm_new
     vel_new[:, :, OBJECT_INDEX] = v_obj_new
     force = np.empty_like(pos_new)
