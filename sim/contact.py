@@ -2,14 +2,23 @@
 
 Hand particles test only the object, never each other. A hand particle is in contact when its surface
 gap ``|c_i − c_o| − r_i − r_o`` is below its epsilon (``epsilon.palm`` for the palm, the smaller
-``epsilon.finger`` for the phalanges). Resolution:
+``epsilon.finger`` for the phalanges); the object's flag is "any hand particle in contact".
+
+Resolution:
 
 - the palm: Algorithm 5's cancellation ``F = −m·v/dt`` (in ``sim.forces``: the arm stops the palm);
 - the phalanges are kinematic: their joints stop at the contact (``sim.fingers``);
-- the object, when it is not held: the paper's cancellation ``F = −m·v/dt`` restricted to the part of its
-  velocity that goes *into* a touching hand sphere (unilateral: a contact pushes, never pulls), applied
-  to the velocity it would have after this step so that gravity cannot push it in either. Contacts are
-  resolved together (one Jacobi pass, summed per object as brax sums contacts per body).
+- the object, when it is not held (``held``: the palm or the thumb, and an opposing finger, touch it —
+  a force-closure proxy; while held in lift/carry the force transfer of ``sim.forces`` applies
+  instead): the paper's cancellation ``F = −m·v/dt``, restricted to the part of its velocity that
+  goes *into* a hand sphere (unilateral: a contact pushes, never pulls) and applied to the velocity it
+  would have after this step, so gravity cannot push it in either. Explicit Euler has already fixed
+  this step's move, so the test is speculative: from the gap after this move it removes only approach
+  speed that would overrun it, for every hand sphere (one far away, or one the object leaves, gets
+  nothing) — a falling object is caught by the sphere below it instead of first sinking in by a step.
+  All hand spheres count as moving with the palm: the phalanges are kinematic and stop at the
+  contact, so they block the object, they do not strike it. Contacts are resolved together (one
+  Jacobi pass, summed per body as brax sums contacts).
 """
 
 from __future__ import annotations

@@ -15,8 +15,11 @@ with v the sphere relative to the joint, v⊥ = v turned by +90° in the plane, 
 the object's in-plane position and x_o the object's distance from the plane. The first δ ≥ 0 at which
 d = r_s + r_o (entering, d² decreasing) is ``atan2(C, B) + acos((D² − A)/√(B² + C²))`` mod 2π; the
 joint's step is clamped to the smallest such δ over its subtree, so the phalanx stops touching the
-surface (gap 0). Everything is vectorised over batch × fingers; the only Python loop is over the
-three levels of the chain.
+surface (gap 0). A sphere already touching (within 1 µm) blocks its joint only if the turn moves it
+inward (d(d²)/dδ = C < 0 at δ = 0). The exact angle is computed only for spheres that can touch
+within the step (the minimum of d² over [0, Δ] is at an end or, if the derivative changes sign inside,
+A − √(B² + C²)). Everything is vectorised over batch × fingers, arrays level-first (3 levels, n, 5
+fingers); the only Python loop is over the three levels of the chain.
 
 Opening (phase ``release``): every finger joint moves back toward its rest value at the same rate.
 The fingers are kinematic: their positions come from the chain, not from forces.
