@@ -6,6 +6,8 @@ The hand is weightless (the arm holds it); what moves the palm is the arm's forc
   never overshoots: desired speed ``min(approach_speed, 0.5 · gap_next / dt)`` where ``gap_next`` is the
   palm–object surface gap after this step's move (explicit Euler moves the palm by its *old* velocity),
   and ``F = m_h · (v_des − v) / dt``. The gap halves every step near the object; nothing penetrates.
+  With ``rotation: aim`` the top speed is scaled by max(0, cos(aim error)): a palm that faces away
+  from the object turns before it reaches (otherwise it could arrive back first).
 - close — Algorithm 5's palm cancellation ``F = −m_h · v / dt``: the palm stops and stays.
 - lift — ``hand.lift_force`` upward (the paper's handF).
 - carry / release — a bounded velocity controller toward ``arm_target`` (``hand.carry_to``, or where
@@ -86,14 +88,23 @@ def object_external(
 
 
 def approach_force(
-    model, palm: np.ndarray, v_palm: np.ndarray, obj: np.ndarray, v_obj: np.ndarray
+    model, palm: np.ndarray, v_palm: np.ndarray, obj: np.ndarray, v_obj: np.ndarray, forward: np.ndarray
 ) -> np.ndarray:
-    """The arm pushing the palm toward the object without overshoot, ``(3, B)`` N."""
+    """The arm pushing the palm toward the object without overshoot, ``(3, B)`` N.
+
+    ``forward``: ``(3, B)`` the palm's forward axis. With ``rotation: aim`` the top speed is scaled by
+    ``max(0, cos(aim error))``, so a palm facing away first turns, then reaches (it cannot arrive
+    back first); ``rotation: paper`` moves at full speed whatever the palm faces, as the paper does.
+    """
     dt = model.dt
     d = (obj + v_obj * dt) - (palm + v_palm * dt)
     dist = _norm(d)
     gap = dist - model.reach[:, 0]
-    speed = np.minimum(model.approach_speed, 0.5 * np.maximum(gap, 0.0) / dt)
+    top = model.approach_speed
+    if not model.all_paper_rotation:
+        facing = (forward * d).sum(axis=0) / np.maximum(dist, 1e-12)
+        top = np.where(model.rotation_paper, top, top * np.maximum(facing, 0.0))
+    speed = np.minimum(top, 0.5 * np.maximum(gap, 0.0) / dt)
     return model.palm_mass * (d * (speed / np.maximum(dist, 1e-12)) - v_palm) / dt
 
 

@@ -132,7 +132,7 @@ def step(model: Model, state: State) -> State:
         f_obj = forces.object_external(model, obj, v_obj, ground_on)
     f_arm = np.zeros((3, batch))
     if n[APPROACH]:
-        f = forces.approach_force(model, palm, v_palm, obj, v_obj)
+        f = forces.approach_force(model, palm, v_palm, obj, v_obj, state.rot[:, :, 2].T)
         f_arm = _blend(n[APPROACH], batch, phase == APPROACH, f, f_arm)
     if n[CLOSE]:
         f_arm = _blend(n[CLOSE], batch, phase == CLOSE, forces.stop_force(model, v_palm), f_arm)

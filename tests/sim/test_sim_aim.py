@@ -139,3 +139,10 @@ def test_paper_failure_in_the_full_simulation():
     assert m_paper.aim_error_deg > 10.0
     assert m_aim.aim_error_deg < 2.0
     assert not m_paper.passed and m_aim.passed
+
+
+def test_object_behind_the_palm_is_turned_to_before_it_is_reached():
+    behind = load_scenario("default", ["object.position=[0,0.04,-0.3]"])
+    side = load_scenario("default", ["object.position=[0.3,0.04,0.0]"])
+    for m in simulate([behind, side]).metrics:
+        assert m.aim_error_deg < 2.0 and m.grasped and m.passed
