@@ -23,9 +23,10 @@ def test_one_euler_step_by_hand():
     # pass 2 moves with the OLD velocity (0): nothing has moved yet
     assert_allclose(s1.pos[0, 0], palm0)
     assert_allclose(s1.pos[0, OBJECT_INDEX], obj0)
-    # palm: the arm's velocity controller asks for approach_speed along the direction to the object
+    # palm: the arm's velocity controller asks for approach_speed along the direction to the object,
+    # scaled by cos(aim error) = forward · d with the palm still facing +z
     d = (obj0 - palm0) / np.linalg.norm(obj0 - palm0)
-    f_palm = m_h * (0.25 * d - 0.0) / dt
+    f_palm = m_h * (0.25 * d[2] * d - 0.0) / dt
     assert_allclose(s1.force[0, 0], f_palm)
     assert_allclose(s1.vel[0, 0], 0.0 + f_palm / m_h * dt)
     # object: gravity only (it rests exactly at y = r, so the spring is not compressed)
