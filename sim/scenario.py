@@ -332,37 +332,9 @@ def with_overrides(scenario: Scenario, values: Mapping[str, Any], where: str = "
     return build_scenario(layers)
 
 
-def ground_spring_stable(mass: float, k: float, damping: float, dt: float) -> bool:
-    """Whether forward Euler keeps the paper's ground spring stable for this object.
-
-    One explicit Euler step of m·y'' = -k·y - c·y' has the matrix [[1, dt], [-k·dt/m, 1 - c·dt/m]];
-    it is stable when both eigenvalues lie inside the unit circle (Jury's test: |det| < 1 and
-    1 ± trace + det > 0). With k=1000, c=20, dt=0.01 that needs m > 0.075 kg.
-    """
-    trace = 2.0 - damping * dt / mass
-    det = 1.0 - (damping * dt - k * dt * dt) / mass
-    return abs(det) < 1.0 and 1.0 + trace + det > 0.0 and 1.0 - trace + det > 0.0
-
-
 def _cross_checks(values: Mapping[str, Any], source: Mapping[str, str]) -> list[ConfigError]:
     """Checks that involve more than one key."""
     errors = []
-    if values["gravity"] and not ground_spring_stable(
-        values["object.mass"],
-        values["ground_spring.k"],
-        values["ground_spring.damping"],
-        values["dt"],
-    ):
-        key = "object.mass"
-        errors.append(
-            ConfigError(
-                f"{values[key]} kg is too light for the ground spring (k={values['ground_spring.k']}, "
-                f"damping={values['ground_spring.damping']}) at dt={values['dt']}: forward Euler "
-                "diverges; use a heavier object, a smaller dt or a softer spring",
-                key=key,
-                where=source.get(key, "default"),
-            )
-        )
     if values["object.position"][1] < values["object.radius"] - 1e-9 and values["gravity"]:
         key = "object.position"
         errors.append(

@@ -6,7 +6,8 @@ import pytest
 
 from sim.errors import ConfigError
 from sim.paths import config_dir
-from sim.scenario import SCHEMA, ground_spring_stable, load_scenario, with_overrides
+from sim.run import simulate
+from sim.scenario import SCHEMA, load_scenario, with_overrides
 from sim.yamlio import parse_yaml
 
 SHIPPED = sorted(p.stem for p in (config_dir() / "scenarios").glob("*.yaml"))
@@ -105,14 +106,13 @@ def test_bad_override_syntax():
         load_scenario("default", ["object.mass"])
 
 
-def test_ground_spring_stability_bound():
-    # One Euler step of the paper's spring: stable above 0.075 kg at k=1000, c=20, dt=0.01.
-    assert ground_spring_stable(0.08, 1000, 20, 0.01)
-    assert not ground_spring_stable(0.07, 1000, 20, 0.01)
-    with pytest.raises(ConfigError, match=r"object\.mass: 0\.05 kg is too light"):
-        load_scenario("default", ["object.mass=0.05"])
-    # Without gravity the object never rests on the spring, so light objects are fine.
-    assert load_scenario("gravity_off", ["object.mass=0.05"]).object.mass == 0.05
+def test_light_objects_rest_on_the_ground_spring_without_diverging():
+    # The ground spring is evaluated at the end of the step (sim.forces), so even a 10 g ball, for
+    # which a plain explicit Euler spring at k=1000, c=20, dt=0.01 would diverge, comes to rest.
+    s = load_scenario("default", ["object.mass=0.01", "object.radius=0.03", "object.position=[0,0.03,0.3]"])
+    y = simulate([s], record=True).trajectory.pos[:80, 0, -1, 1]
+    assert abs(y[-1] - y[-2]) < 1e-9
+    assert 0.028 < y.min() <= y.max() <= 0.03 + 1e-12
 
 
 def test_object_below_ground_is_refused():
