@@ -161,7 +161,8 @@ class Metrics:
             ("passed", "yes" if self.passed else "no", ""),
         ]
         w0 = max(len(r[0]) for r in rows)
-        w1 = max(len(r[1]) for r in rows)
+        # A long value (a list of joints) runs past the threshold column instead of widening it.
+        w1 = max(len(r[1]) for r in rows if r[2]) if any(r[2] for r in rows) else 0
         return "\n".join(f"{a:<{w0}}  {b:<{w1}}  {c}".rstrip() for a, b, c in rows)
 
 
