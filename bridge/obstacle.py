@@ -3,9 +3,9 @@
 ``SimObstacle`` is the ``obstacle`` hook of ``bridge.buses.mock.MockBus``: given the ticks the servos
 are about to reach, it maps them back to joint angles (``JointMap.to_joints``, the rest of the pose
 from the live simulation), places the hand's spheres with the simulation's forward kinematics, and
-blocks every servo whose phalanges would sink into the object deeper than ``tolerance``, at the last
-tick where they did not. A blocked servo then reports a load, which is how a dry-run exercises
-closing on contact by load.
+blocks every servo whose phalanges would sink into the object deeper than ``tolerance`` at the first
+tick where they do (within one motion step of the surface). A blocked servo then reports a load,
+which is how a dry-run exercises closing on contact by load; it is free again once it backs away.
 
 ``margin`` grows the object (m), e.g. to test that load-based contact stops a finger before the
 simulation's own contact would.
@@ -43,7 +43,7 @@ class SimObstacle:
         for s in jointmap.servos:
             idx = sorted({i for j in s.joints for i in carried_particles(j)})
             self._carried.append(np.array(idx, dtype=int))
-        self._last_free: dict[int, int] = {}
+        self._block: dict[int, int] = {}
 
     def __call__(self, proposed: dict[int, int]) -> dict[int, int | None]:
         state, model = self.source.state, self.source.model
@@ -60,8 +60,8 @@ class SimObstacle:
             if sid not in proposed:
                 continue
             if idx.size and np.min(gap[idx]) < -self.tolerance:
-                blocks[sid] = self._last_free.get(sid, proposed[sid])
+                blocks[sid] = self._block.setdefault(sid, proposed[sid])
             else:
-                self._last_free[sid] = proposed[sid]
+                self._block.pop(sid, None)
                 blocks[sid] = None
         return blocks

@@ -124,7 +124,18 @@ def log_meta(hand, scenario=None, **extra: Any) -> dict[str, Any]:
     return meta
 
 
+def _text(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, dict):
+        return ", ".join(f"{k}={_text(v)}" for k, v in value.items()) or "-"
+    if isinstance(value, (list, tuple)):
+        return ", ".join(_text(v) for v in value) or "-"
+    return str(value)
+
+
 def print_summary(summary: dict[str, Any], as_json: bool) -> None:
+    """The summary of a run: ``key  value`` lines, or one JSON object with ``--json``."""
     import json
 
     if as_json:
@@ -133,14 +144,4 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
         return
     width = max(len(k) for k in summary)
     for k, v in summary.items():
-        if isinstance(v, float):
-            v = f"{v:.4g}"
-        elif isinstance(v, (list, dict)):
-            v = (
-                ", ".join(
-                    f"{a}={b:.3f}" if isinstance(b, float) else str(a)
-                    for a, b in (v.items() if isinstance(v, dict) else ((x, None) for x in v))
-                )
-                or "-"
-            )
-        print(f"{k:<{width}}  {v}")
+        print(f"{k:<{width}}  {_text(v)}")

@@ -128,3 +128,15 @@ def test_a_signal_mid_dry_run_leaves_torque_off_and_the_log_complete(tmp_path, s
     assert parsed.column("phase")[-1] == "stop"
     assert parsed.column("event")[-1] == f"stopped by {signal.Signals(sig).name}; torque off"
     assert "Traceback" not in err
+
+
+def test_dry_run_closes_on_load_when_the_real_object_is_bigger(tmp_path, capsys):
+    import json
+
+    # The mock servos feel an object 3 mm larger than the simulated one: they are blocked before the
+    # simulation's own contact, their load passes the threshold, and the fingers stop closing there.
+    assert main(["dry-run", "--contact-margin", "0.003", "--log", str(tmp_path / "m.csv"), "--json"]) == 0
+    held = json.loads(capsys.readouterr().out)["closed_on_load"]
+    assert {"thumb_proximal_x", "index_proximal_x", "middle_proximal_x"} <= set(held)
+    assert main(["dry-run", "--log", str(tmp_path / "n.csv"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["closed_on_load"] == {}
