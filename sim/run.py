@@ -6,19 +6,12 @@ called after every step with the whole batch's new state (not for the initial st
 ``RunResult.initial``); a trajectory logger hooks in there. With ``record=True`` the stacked trajectory
 (initial state first) is kept in memory.
 
-Memory: a step allocates its new state's arrays (hundreds of KiB each for large batches). glibc's
-malloc hands blocks above 128 KiB back to the kernel on free (mmap, heap trimming), so every step
-would page-fault fresh memory — half the time of a 1024-scenario step. ``simulate`` therefore asks
-glibc once per process (``mallopt``) to keep up to 256 MiB of freed memory for reuse instead. It is a
-no-op elsewhere; set ``GRASPBRIDGE_NO_MALLOPT=1`` to skip it.
+Memory: ``simulate`` does not touch the process's allocator; a caller running big batches may call
+``sim.memory.keep_freed_memory()`` first (the benchmark and ``graspbridge sweep`` do).
 """
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
-import os
-import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 
@@ -61,29 +54,6 @@ def freeze(old: State, new: State, active: np.ndarray) -> State:
     return State(**values)
 
 
-_MALLOC_TUNED = False
-_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc mallopt parameters
-
-
-def keep_freed_memory() -> bool:
-    """Ask glibc (once per process) to reuse freed large blocks instead of returning them to the kernel.
-    Returns whether the setting is in effect."""
-    global _MALLOC_TUNED
-    if _MALLOC_TUNED:
-        return True
-    if not sys.platform.startswith("linux") or os.environ.get("GRASPBRIDGE_NO_MALLOPT"):
-        return False
-    try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
-        mallopt = libc.mallopt
-    except (OSError, AttributeError):
-        return False
-    mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
-    ok = mallopt(_M_MMAP_THRESHOLD, 256 << 20) == 1 and mallopt(_M_TRIM_THRESHOLD, 512 << 20) == 1
-    _MALLOC_TUNED = ok
-    return ok
-
-
 def simulate(
     scenarios: Scenario | Sequence[Scenario],
     *,
@@ -91,7 +61,6 @@ def simulate(
     record: bool = False,
 ) -> RunResult:
     """Build the batch, run every scenario for its duration, return the final state and metrics."""
-    keep_freed_memory()
     model = build_model(scenarios)
     state = initial = initial_state(model)
     acc = MetricsAccumulator(model, state)

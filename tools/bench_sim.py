@@ -1,11 +1,13 @@
 """Benchmark the simulation on one core: steps/s for one scenario, scenario-steps/s for a batch of 1024.
 
-    .venv/bin/python tools/bench_sim.py [--repeat N] [--batch B] [--profile]
+    .venv/bin/python tools/bench_sim.py [--repeat N] [--batch B] [--profile] [--no-mallopt]
 
 Each figure is the median of ``--repeat`` runs of ``sim.run.simulate`` on the default scenario (its full
 duration, metrics included). The batch varies object position, radius and mass over a grid so the
 scenarios are in different phases at the same time. Targets: 20,000 steps/s single,
-1,000,000 scenario-steps/s batched. ``--profile`` prints where the single-scenario time goes.
+1,000,000 scenario-steps/s batched. ``--profile`` prints where the single-scenario time goes. The
+benchmark first asks glibc to keep freed memory for reuse (``sim.memory.keep_freed_memory``, as
+``graspbridge sweep`` does); ``--no-mallopt`` measures without it.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from sim.memory import keep_freed_memory  # noqa: E402
 from sim.model import build_model  # noqa: E402
 from sim.run import simulate  # noqa: E402
 from sim.scenario import Scenario, load_scenario, with_overrides  # noqa: E402
@@ -62,7 +65,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--batch", type=int, default=1024)
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--no-mallopt", action="store_true", help="leave glibc's malloc settings alone")
     args = ap.parse_args(argv)
+    tuned = False if args.no_mallopt else keep_freed_memory()
+    print(f"glibc keeps freed memory (mallopt): {'yes' if tuned else 'no'}")
 
     single = [load_scenario("default")]
     steps = single[0].steps

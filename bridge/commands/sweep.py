@@ -71,6 +71,7 @@ def parse_grid(items: list[str]) -> list[tuple[str, list[Any]]]:
 
 def run(args: argparse.Namespace) -> int:
     from sim.errors import ConfigError
+    from sim.memory import keep_freed_memory
     from sim.run import simulate
     from sim.scenario import load_scenario, with_overrides
 
@@ -92,6 +93,7 @@ def run(args: argparse.Namespace) -> int:
         )
     if sys.stderr.isatty():
         print(f"sweep: {len(scenarios)} scenarios × {base.steps} steps as one batch", file=sys.stderr)
+    keep_freed_memory()  # a big batch allocates large arrays every step: reuse them (process-wide)
     result = simulate([sc for _, sc in scenarios])
     by_index = dict(zip((i for i, _ in scenarios), result.metrics, strict=True))
     rows = []
