@@ -1,7 +1,9 @@
 """The ``Bus`` interface: one servo bus (a serial port with servos on it) in raw ticks.
 
 Public methods live here and own everything the backends share: the open/closed lifecycle, retries
-within a bus-level budget (draining the receive buffer between tries), per-servo freshness of every
+within a bus-level budget (the receive buffer is drained between tries, and after a transaction
+with a failed try the next one first waits for the line to go quiet, so a late reply is never read as
+the answer to another request), per-servo freshness of every
 read, statistics, status-byte decoding, and the last-line safety guard on goal positions. A backend
 (mock, Dynamixel, Feetech) implements only the small private hooks at the bottom of ``Bus``.
 
@@ -187,6 +189,7 @@ class Bus(ABC):
         self._failure_seen: dict[int, str] = {}
         self._last_status: dict[int, int] = {}
         self._faults: dict[int, tuple[str, ...]] = {}
+        self._unsettled = False  # the last transaction had a failed try, whose replies may still come
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -382,6 +385,7 @@ class Bus(ABC):
             attempts = Counter()
             pending = list(ids)
             reasons: dict[int, str] = {}
+            self._settle_line()
             for attempt in range(self.retries + 1):
                 if not pending:
                     break
@@ -409,6 +413,8 @@ class Bus(ABC):
                     )
                     self.stats.consecutive_failures[sid] = 0
                 pending = failed
+            # replies to a failed try may still be on their way: the next transaction settles first
+            self._unsettled = any(n > 1 for n in attempts.values()) or bool(pending)
             for sid in pending:
                 self.stats.read_failures[sid] += 1
                 self.stats.consecutive_failures[sid] += 1
@@ -494,8 +500,23 @@ class Bus(ABC):
         return None
 
     def _retry_pause(self) -> None:
-        """Between tries: drain the receive buffer so a late reply is not read as the next answer."""
+        """Between tries: drain the receive buffer so a late reply is not read as the next answer.
+        (A late reply to an earlier try of the same transaction that answers a later try is harmless:
+        same register, same moment.)"""
         self._call(self._drain)
+
+    def _settle_line(self) -> None:
+        """Before a transaction, when the last one needed a retry: replies to its tries may still be
+        on their way, and must not be taken for this transaction's answers (on Feetech a late 2-byte
+        position looks exactly like a 2-byte load). ``_settle`` drops them."""
+        if self._unsettled:
+            self._call(self._settle)
+            self._unsettled = False
+
+    def _settle(self) -> None:
+        """Drop what is waiting in the receive buffer. Serial backends override it to also wait until
+        the line has been quiet for a reply timeout; the default just drains."""
+        self._drain()
 
     def _absorb_statuses(self, *, detail_ok: bool = True) -> dict[int, StatusDecode]:
         """Decode the status bytes the last hook recorded; update faults; return them per servo."""
@@ -578,6 +599,7 @@ class Bus(ABC):
         """Acknowledged single writes with retries; returns {id: why} for those that failed."""
         failed: dict[int, str] = {}
         with self._lock:
+            self._settle_line()
             for sid, value in values.items():
                 reg = self.servos[sid].reg(name)
                 raw = encode_value(reg, value)
@@ -597,6 +619,7 @@ class Bus(ABC):
                     if acked:
                         break
                     self.stats.attempt_failures[sid] += 1
+                    self._unsettled = True
                 else:
                     failed[sid] = why
             self._failure_seen.clear()

@@ -9,6 +9,7 @@ servo that does not answer costs only its own value.
 
 from __future__ import annotations
 
+import time
 from abc import abstractmethod
 from collections.abc import Mapping
 from types import ModuleType
@@ -88,6 +89,27 @@ class SerialSdkBus(Bus):
     def _drain(self) -> None:
         if self._port is not None and self._port.is_open:
             self._port.drain()
+
+    def _settle(self) -> None:
+        """Drain until nothing has arrived for two reply timeouts (``timeout_s``, else the SDK's): a
+        reply to a failed try that comes late -- even a retry's reply that is itself late -- is
+        dropped here instead of being taken for the answer to the next request. A reply later than
+        that can still be misread: the timeout must exceed the bus's worst reply latency. Gives up
+        waiting after ``_SETTLE_MAX`` timeouts of continuous input."""
+        port = self._port
+        if port is None or not port.is_open:
+            return
+        quiet_s = 2 * (self.timeout_s if self.timeout_s is not None else _SDK_TIMEOUT_S)
+        self._drain()
+        now = time.monotonic()
+        deadline, give_up = now + quiet_s, now + _SETTLE_MAX * quiet_s
+        while now < deadline:
+            if port.ser.in_waiting:
+                self._drain()
+                deadline = min(time.monotonic() + quiet_s, give_up)
+            else:
+                time.sleep(_SETTLE_POLL_S)
+            now = time.monotonic()
 
     def _after_io(self) -> None:
         port = self._port
@@ -181,6 +203,10 @@ class SerialSdkBus(Bus):
         self._record_status(servo_id, error)
         return True
 
+
+_SDK_TIMEOUT_S = 0.034  # the SDKs' own reply timeout: 2 x the 16 ms USB latency timer + 2 ms
+_SETTLE_MAX = 10  # a line that never goes quiet stops the settling after this many quiet windows
+_SETTLE_POLL_S = 0.0005
 
 _CANDIDATE_BAUDS = (
     9600,

@@ -4,6 +4,7 @@
   the drive completes, each fault is retried and counted, no stale value is logged as fresh (every
   ``ok.<id>=1`` row carries exactly the position and load the servo showed that cycle), and no goal
   outside the limits ever reaches a servo (the emulator checks every write).
+- Late replies (after the reply timeout): never taken for the answer to a later request.
 - What one cycle costs on the wire: one sync write and two sync reads (position, load), nothing else.
 
 The emulator runs on a frozen clock, so its servos stay wherever the test puts them: before each
@@ -13,11 +14,14 @@ value impossible to mistake for a fresh one.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 
+from bridge.buses.base import Bus
 from bridge.buses.mock import ManualClock
-from bridge.drive import DriveConfig, Driver, bus_for
+from bridge.drive import DriveConfig, Driver, DriveResult, bus_for
 from bridge.drivelog import DriveLogWriter, Targets
 from bridge.emulator import Emulator
 from bridge.handfile import Hand, load_hand, parse_hand
@@ -94,24 +98,34 @@ def load(sid: int, k: int) -> int:
     return 1 + (3 * k + sid) % 200  # below every load threshold: no contact holds
 
 
-@pytest.mark.slow  # ~10 s each: every dropped or corrupted reply waits out the 20 ms reply timeout
-@pytest.mark.parametrize(("hand_name", "cycles"), [("dxl5", 2000), ("tendon5", 2000)])
-def test_lossy_link_drive_completes_without_stale_values_or_bad_goals(tmp_path, hand_name, cycles):
-    hand = hand_named(hand_name)
-    emu = Emulator.from_hand(hand, faults="drop=0.01,corrupt=0.01,seed=11", clock=ManualClock(5.0))
-    killed = 3  # servo 3 also misses one whole cycle: its read fails after every retry
+@dataclass
+class Run:
+    """What a scripted drive left behind: the result, the emulator (stopped) and the bus."""
+
+    result: DriveResult
+    emu: Emulator
+    bus: Bus
+
+
+def scripted_drive(tmp_path, hand: Hand, faults: str, cycles: int, *, timeout_s: float, kill_at: int) -> Run:
+    """Drive ``hand`` over an emulator with ``faults`` for ``cycles`` cycles, every servo moved to
+    ``position(...)`` (and ``load(...)``) before each cycle; servo 3 misses the whole cycle ``kill_at``.
+    Checks what holds whatever the faults: the drive completed, torque is off, every goal that
+    arrived was inside the limits, and every row of the log is either exactly that cycle's values
+    (``ok=1``) or empty (``ok=0``)."""
+    emu = Emulator.from_hand(hand, faults=faults, clock=ManualClock(5.0))
 
     def hook(k):
-        emu.kill(killed, dead=(k == 700))
+        emu.kill(3, dead=(k == kill_at))
         for s in hand.servos:
             emu.set_position(s.id, position(hand, s.id, k))
             emu.set_load(s.id, load(s.id, k))
 
     with emu:
         hand = hand.with_port(emu.port)
-        buses = {name: bus_for(hand, name, timeout_s=0.02) for name in hand.buses}
-        log_path = tmp_path / "lossy.csv"
-        with DriveLogWriter(log_path, hand.ids, {"test": "lossy"}) as log:
+        buses = {name: bus_for(hand, name, timeout_s=timeout_s) for name in hand.buses}
+        log_path = tmp_path / "drive.csv"
+        with DriveLogWriter(log_path, hand.ids, {"test": faults}) as log:
             driver = Driver(
                 hand,
                 buses,
@@ -120,20 +134,10 @@ def test_lossy_link_drive_completes_without_stale_values_or_bad_goals(tmp_path, 
                 log=log,
             )
             result = driver.run()
-        (bus,) = buses.values()
 
         # the drive completed and left torque off
         assert result.stopped_by == "end" and result.cycles == cycles
         assert not any(s.torque for s in emu.servos)
-
-        # each fault was retried and counted, per servo
-        dropped, corrupted = emu.counters["dropped"], emu.counters["corrupted"]
-        assert dropped > 0.5 * 0.01 * emu.counters["replies"] and corrupted > 0
-        for s in emu.servos:
-            faults = s.counters["dropped"] + s.counters["corrupted"]
-            assert bus.stats.attempt_failures[s.id] >= faults > 0
-        assert bus.stats.retries >= dropped + corrupted
-
         # no goal outside the limits ever reached a servo, and every cycle's goals arrived
         assert emu.violations == []
         for s in emu.servos:
@@ -158,9 +162,36 @@ def test_lossy_link_drive_completes_without_stale_values_or_bad_goals(tmp_path, 
             else:
                 assert ok[row] == "0" and pos[row] == "" and ld[row] == ""
                 failed_reads += phase != "ramp"
-        if s.id == killed:
-            assert ok[trajectory[0] + 700] == "0"
+        if s.id == 3:
+            assert ok[trajectory[0] + kill_at] == "0"
     assert failed_reads == result.read_failures >= 1
+    (bus,) = buses.values()
+    return Run(result, emu, bus)
+
+
+@pytest.mark.slow  # ~15 s each: each fault costs a reply timeout, then a quiet line for two
+@pytest.mark.parametrize("hand_name", ["dxl5", "tendon5"])
+def test_lossy_link_drive_completes_without_stale_values_or_bad_goals(tmp_path, hand_name):
+    """1 % dropped and 1 % corrupted replies over 2000 cycles."""
+    faults = "drop=0.01,corrupt=0.01,seed=11"
+    run = scripted_drive(tmp_path, hand_named(hand_name), faults, 2000, timeout_s=0.008, kill_at=700)
+    emu, stats = run.emu, run.bus.stats
+    # each fault was retried and counted, per servo
+    dropped, corrupted = emu.counters["dropped"], emu.counters["corrupted"]
+    assert dropped > 0.5 * 0.01 * emu.counters["replies"] and corrupted > 0
+    for s in emu.servos:
+        faults = s.counters["dropped"] + s.counters["corrupted"]
+        assert stats.attempt_failures[s.id] >= faults > 0
+    assert stats.retries >= dropped + corrupted
+
+
+@pytest.mark.parametrize("hand_name", ["dxl5", "tendon5"])
+def test_late_replies_are_never_logged_as_fresh(tmp_path, hand_name):
+    """Replies that come after the reply timeout (12 ms against 10 ms). Before the bus waited for
+    the line to go quiet between tries, Feetech logged a late position as the next load."""
+    faults = "late=0.02,late_ms=12,seed=5"
+    run = scripted_drive(tmp_path, hand_named(hand_name), faults, 300, timeout_s=0.01, kill_at=100)
+    assert run.emu.counters["late"] > 10 and run.bus.stats.retries >= run.emu.counters["late"]
 
 
 @pytest.mark.parametrize("hand_name", ["dxl5", "tendon5"])
