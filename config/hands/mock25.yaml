@@ -1,11 +1,21 @@
-# mock25: the default hand for dry-runs. The same layout as sim25 (one XL330-M288 per finger joint,
-# IDs 1..19, palm unmapped) on an in-memory mock bus, so no hardware is needed.
+# mock25: the simulated hand's 25 degrees of freedom, one XL330-M288 per joint, on a mock bus.
+# IDs 1..19 drive the finger joints (direct drive: ratio 1, offset 0, zero at the centre tick 2048;
+# directions differ per joint, as servos are mounted both ways). IDs 20..22 are a 3-axis wrist
+# (palm_rx, palm_ry, palm_rz) and IDs 23..25 an arm's three linear axes (palm_tx, palm_ty, palm_tz),
+# each a belt on a pulley of radius 1/3 m: servo angle = 3 rad/m x position + offset. A real hand
+# usually leaves the palm to the arm: list those joints under `unmapped` instead.
 name: mock25
 buses:
   main: {protocol: mock, port: mock, baud: 1000000}
 speed_limit: 4.0                # rad/s at each servo shaft
 
-joints:                       # limits [lo, hi] in rad of every mapped joint
+joints:                       # limits [lo, hi] of every mapped joint (rad; palm_t*: m)
+  palm_rx:               [-1.6, 1.6]
+  palm_ry:               [-3.1, 3.1]
+  palm_rz:               [-3.1, 3.1]
+  palm_tx:               [-0.4, 0.4]
+  palm_ty:               [0.0, 0.6]
+  palm_tz:               [-0.4, 0.6]
   thumb_proximal_x:       [-0.2, 1.3]
   thumb_proximal_y:       [-0.6, 0.6]
   thumb_intermediate_x:   [0.0, 1.4]
@@ -26,8 +36,7 @@ joints:                       # limits [lo, hi] in rad of every mapped joint
   pinky_intermediate_x:   [0.0, 1.9]
   pinky_distal_x:         [0.0, 1.4]
 
-# The palm's six degrees of freedom (translation and rotation) are the arm's job.
-unmapped: [palm]
+unmapped: []                  # every joint has a servo
 
 servos:
   # thumb
@@ -168,3 +177,42 @@ servos:
     joints: {pinky_distal_x: 1.0}
     calibration: {zero: 2048, direction: -1, min: 1071, max: 2112}
     load_threshold: 300
+  # wrist and arm
+  - id: 20
+    model: xl330-m288
+    bus: main
+    name: wrist_pitch
+    joints: {palm_rx: 1.0}
+    calibration: {zero: 2048, direction: 1, min: 984, max: 3112}
+  - id: 21
+    model: xl330-m288
+    bus: main
+    name: wrist_yaw
+    joints: {palm_ry: 1.0}
+    calibration: {zero: 2048, direction: -1, min: 7, max: 4089}
+  - id: 22
+    model: xl330-m288
+    bus: main
+    name: wrist_roll
+    joints: {palm_rz: 1.0}
+    calibration: {zero: 2048, direction: 1, min: 7, max: 4089}
+  - id: 23
+    model: xl330-m288
+    bus: main
+    name: arm_x
+    joints: {palm_tx: 3.0}
+    calibration: {zero: 2048, direction: 1, min: 1245, max: 2851}
+  - id: 24
+    model: xl330-m288
+    bus: main
+    name: arm_y
+    joints: {palm_ty: 3.0}
+    offset: -0.9
+    calibration: {zero: 2048, direction: -1, min: 1441, max: 2655}
+  - id: 25
+    model: xl330-m288
+    bus: main
+    name: arm_z
+    joints: {palm_tz: 3.0}
+    offset: -0.3
+    calibration: {zero: 2048, direction: 1, min: 1050, max: 3046}

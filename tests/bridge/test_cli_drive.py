@@ -102,7 +102,7 @@ def test_drive_on_a_missing_port_is_one_clear_error(tmp_path, capsys):
 
 def test_torque_off_on_mock_hand(capsys):
     assert main(["torque-off", "--hand", "mock25"]) == 0
-    assert "torque off on 19/19 servos" in capsys.readouterr().out
+    assert "torque off on 25/25 servos" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

@@ -72,7 +72,7 @@ def test_follows_a_trajectory_within_limits_and_ends_with_torque_off(tmp_path):
 
 
 def test_torque_goes_on_only_after_the_present_pose_is_the_goal(tmp_path):
-    start = {sid: 2000 + sid for sid in range(1, 20)}
+    start = {sid: 2000 + sid for sid in range(1, 26)}
     driver, bus, log = _rig(tmp_path, ReplaySource(_targets(), DT), positions=start)
     driver.run()
     log.close()

@@ -91,8 +91,8 @@ def test_shipped_hands_load_by_name_and_path(name):
 @pytest.mark.parametrize(
     ("name", "count", "model", "protocol"),
     [
-        ("sim25", 19, "xl330-m288", "dynamixel2"),
-        ("mock25", 19, "xl330-m288", "mock"),
+        ("sim25", 25, "xl330-m288", "dynamixel2"),
+        ("mock25", 25, "xl330-m288", "mock"),
         ("differential8", 8, "scs0009", "feetech-scs"),
         ("tendon5", 5, "sts3215", "feetech-sts"),
     ],
@@ -106,15 +106,18 @@ def test_shipped_hand_contents(name, count, model, protocol):
     assert [b.baud for b in hand.buses.values()] == [1000000]
     assert {s.calibration.zero for s in hand.servos} == {hand.servos[0].model.center_tick}
     assert {s.calibration.direction for s in hand.servos} == {1, -1}  # inversion is exercised
-    assert set(PALM_JOINTS) <= set(hand.unmapped)
+    if count < 25:  # the small hands leave the palm to the arm; the 25-servo ones drive it too
+        assert set(PALM_JOINTS) <= set(hand.unmapped)
 
 
-def test_sim25_and_mock25_drive_the_19_finger_joints_one_servo_each():
+def test_sim25_and_mock25_drive_all_25_joints_one_servo_each():
     for name in ("sim25", "mock25"):
         hand = load_hand(name)
-        assert hand.mapped_joints == FINGER_JOINTS
-        assert hand.unmapped == PALM_JOINTS
-        assert all(len(s.joints) == 1 and next(iter(s.joints.values())) == 1.0 for s in hand.servos)
+        assert set(hand.mapped_joints) == set(PALM_JOINTS) | set(FINGER_JOINTS)
+        assert hand.unmapped == ()
+        assert all(len(s.joints) == 1 for s in hand.servos)
+        fingers = [s for s in hand.servos if next(iter(s.joints)) in FINGER_JOINTS]
+        assert len(fingers) == 19 and all(next(iter(s.joints.values())) == 1.0 for s in fingers)
 
 
 def test_differential8_is_four_pairs_flex_plus_spread():

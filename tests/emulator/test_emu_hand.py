@@ -12,8 +12,8 @@ from bridge.handfile import load_hand
 @pytest.mark.parametrize(
     ("name", "protocol", "n"),
     [
-        ("sim25", "dynamixel2", 19),
-        ("mock25", "dynamixel2", 19),
+        ("sim25", "dynamixel2", 25),
+        ("mock25", "dynamixel2", 25),
         ("differential8", "feetech-scs", 8),
         ("tendon5", "feetech-sts", 5),
     ],
