@@ -26,6 +26,16 @@ from .scenario import Scenario
 
 GRAVITY = 9.8  # m/s², along −y
 
+# Row blocks of Model.finger_lf, per (row, scenario, finger): knuckle (3 components), the finger
+# frame's x, y, z axes at the rest abduction (3 × 3 components), (r + r_o)², (r + r_o + 1 µm)², bone
+# length, particle offset, flexion upper limit (3 levels each), rest abduction, finger_step and its
+# cos and sin (1 each).
+LF_BASE, LF_FRAME, LF_REACH2, LF_TOUCH2, LF_LENGTH, LF_ELL, LF_UPPER = (
+    slice(a, a + n) for a, n in ((0, 3), (3, 9), (12, 3), (15, 3), (18, 3), (21, 3), (24, 3))
+)
+LF_ABD, LF_DELTA, LF_COS, LF_SIN = 27, 28, 29, 30
+FINGER_ROWS = 31
+
 # Particle type codes (``Model.ptype``), the paper's particle types.
 PARTICLE_TYPES: tuple[str, ...] = ("palm", "proximal", "intermediate", "distal", "object")
 PALM, PROXIMAL, INTERMEDIATE, DISTAL, OBJECT = range(5)
@@ -112,6 +122,7 @@ class Model:
     reach2_lf: np.ndarray  # (3, B, 5) (r_phalanx + r_o)²; −1 for the missing slot (never touches)
     touch2_lf: np.ndarray  # (3, B, 5) (r_phalanx + r_o + 1 µm)²; −1 for the missing slot
     upper_lf: np.ndarray  # (3, B, 5) flexion upper limits (0 for the missing slot)
+    finger_lf: np.ndarray  # (FINGER_ROWS, B, 5) the above packed for sim.fingers (one gather per step)
     any_release: bool  # some scenario has release_at
     any_paper_rotation: bool
     all_paper_rotation: bool
@@ -260,7 +271,7 @@ def _level_first(model_fields: dict) -> dict[str, np.ndarray]:
         return np.ascontiguousarray(a.transpose(2, 0, 1))
 
     reach = lf(model_fields["slot_radius"]) + model_fields["object_radius"][None, :, None]
-    return {
+    out = {
         "base_c": lf(model_fields["base"]),
         "base_rot_c": np.ascontiguousarray(model_fields["base_rotation"].transpose(2, 3, 0, 1)),
         "length_lf": lf(model_fields["length"]),
@@ -269,6 +280,24 @@ def _level_first(model_fields: dict) -> dict[str, np.ndarray]:
         "touch2_lf": np.where(valid, (reach + 1e-6) ** 2, -1.0),
         "upper_lf": lf(model_fields["slot_upper"]),
     }
+    rest_abd = model_fields["joint_rest"][:, ABDUCTION_INDEX]  # (B, 5)
+    rot = out["base_rot_c"]  # (3 components, 3 columns, B, 5); the same formula as frame_columns
+    c, s = np.cos(rest_abd), np.sin(rest_abd)
+    x, y = rot[:, 0], rot[:, 1]
+    packed = np.empty((FINGER_ROWS, *rest_abd.shape))
+    packed[LF_BASE] = out["base_c"]
+    packed[LF_FRAME] = np.concatenate([c * x + s * y, c * y - s * x, rot[:, 2]])
+    packed[LF_REACH2] = out["reach2_lf"]
+    packed[LF_TOUCH2] = out["touch2_lf"]
+    packed[LF_LENGTH] = out["length_lf"]
+    packed[LF_ELL] = out["ell_lf"]
+    packed[LF_UPPER] = out["upper_lf"]
+    packed[LF_ABD] = rest_abd
+    packed[LF_DELTA] = model_fields["finger_step"][:, None]
+    packed[LF_COS] = model_fields["finger_step_cos"][:, None]
+    packed[LF_SIN] = model_fields["finger_step_sin"][:, None]
+    out["finger_lf"] = packed
+    return out
 
 
 def _load_geometry_for(sc: Scenario) -> HandGeometry:
