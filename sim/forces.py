@@ -57,22 +57,30 @@ def object_external(
     obj: np.ndarray,
     v_obj: np.ndarray,
     ground_on: np.ndarray,
-    mass: np.ndarray | None = None,
-    push: np.ndarray | None = None,
+    *,
+    coupled: np.ndarray | None = None,
+    lifting: np.ndarray | None = None,
 ) -> np.ndarray:
     """Gravity, the ground spring and ground friction on the object, ``(3, B)`` N (see the module doc).
 
-    ``mass`` (B,): the mass that moves with the object (m_o, or m_h + m_o while held); ``push`` (B,):
-    other vertical force on that body (the arm's lift force while held). Both only enter the
-    end-of-step velocity the spring's damping acts on; default: the object alone.
+    ``coupled`` (B,) bool: the object is held, so the mass that moves with it is m_h + m_o (else
+    m_o); ``lifting`` (B,) bool: the phase is lift, so the arm's lift force also pushes that held
+    body. Both only enter the end-of-step velocity the spring's damping acts on; default: the object
+    alone.
     """
     force = model.weight_c.copy()
     dt = model.dt
     depth = model.object_radius - (obj[1] + v_obj[1] * dt)  # below the ground after this step's move
     touching = ground_on & (depth > 0.0)
     if touching.tobytes().count(1):
-        m = model.object_mass if mass is None else mass
-        other = force[1] if push is None else force[1] + push
+        if coupled is None:
+            m, other = model.object_mass, force[1]
+        else:
+            m = np.where(coupled, model.total_mass, model.object_mass)
+            if lifting is None:
+                other = force[1] + np.zeros(model.batch)
+            else:
+                other = force[1] + np.where(coupled & lifting, model.lift_force, 0.0)
         # F = k·d' − c·v' with v' = v + (F_other + F)·dt/m, solved for F (backward Euler in y)
         damping = model.spring_damping
         spring = (model.spring_k * depth - damping * (v_obj[1] + other * dt / m)) / (1.0 + damping * dt / m)
@@ -127,17 +135,22 @@ def carry_force(
     target: np.ndarray,
     held: np.ndarray,
     obj_external: np.ndarray,
+    *,
+    all_held: bool = False,
 ) -> np.ndarray:
     """The arm carrying (or holding) the palm at ``target`` (``(3, B)``), ``(3, B)`` N, capped at
     ``hand.lift_force``. When ``held`` the controlled mass is m_h + m_o and the object's external force
-    is compensated."""
+    is compensated (``all_held``: every scenario is, which skips the selects)."""
     dt = model.dt
     e = target - (palm + v_palm * dt)
     dist = _norm(e)
     speed = np.minimum(model.carry_speed, dist / CARRY_TIME_CONSTANT)
     v_des = e * (speed / np.maximum(dist, 1e-12))
-    mass = np.where(held, model.total_mass, model.palm_mass)
-    force = mass * (v_des - v_palm) / dt - np.where(held, obj_external, 0.0)
+    if all_held:
+        force = model.total_mass * (v_des - v_palm) / dt - obj_external
+    else:
+        mass = np.where(held, model.total_mass, model.palm_mass)
+        force = mass * (v_des - v_palm) / dt - np.where(held, obj_external, 0.0)
     return force * np.minimum(1.0, model.lift_force / np.maximum(_norm(force), 1e-12))
 
 

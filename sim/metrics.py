@@ -202,6 +202,8 @@ class MetricsAccumulator:
         self.speed_after = np.full(b, np.nan)
         self._want_contact = ~state.collided[:, 0]
         self._want_speed = np.zeros(b, dtype=bool)
+        self._any_want_contact = bool(self._want_contact.any())  # Python flags: no array test per step
+        self._any_want_speed = False
         self.close_time = np.full(b, np.nan)
         self.close_rel = nan3.copy()
         self.close_y = np.full((b, 2), np.nan)  # palm, object
@@ -221,6 +223,8 @@ class MetricsAccumulator:
         self.contact_time = np.where(new, state.t, self.contact_time)
         self._want_contact &= ~new
         self._want_speed |= new
+        self._any_want_contact = bool(self._want_contact.any())
+        self._any_want_speed = bool(self._want_speed.any())
 
     def _snapshot(self, state: State, mask: np.ndarray, rel: np.ndarray, y: np.ndarray, fc=None) -> None:
         rel[mask] = (state.pos[:, OBJECT_INDEX] - state.pos[:, 0])[mask]
@@ -230,20 +234,21 @@ class MetricsAccumulator:
 
     def update(self, model: Model, state: State) -> None:
         """Fold in one new state (cheap: a few array operations unless an event happens)."""
-        gmin = state.gap.min(axis=1)
-        np.maximum(self.max_penetration, -gmin, out=self.max_penetration)
-        if gmin.min() < -self._min_radius:
+        depth = np.negative(state.gap.min(axis=1))
+        np.maximum(self.max_penetration, depth, out=self.max_penetration)
+        if depth.max() > self._min_radius:
             self.pass_through |= (state.gap < -model.radius[:, :OBJECT_INDEX]).any(axis=1)
-        if self._want_speed.any():
+        if self._any_want_speed:
             speed = np.sqrt((state.vel[:, 0] ** 2).sum(axis=1))
             self.speed_after = np.where(self._want_speed, speed, self.speed_after)
             self._want_speed[:] = False
-        if self._want_contact.any():
+            self._any_want_speed = False
+        if self._any_want_contact:
             new = self._want_contact & state.collided[:, 0]
             if new.any():
                 self._contact(model, state, new)
         prev = self._prev
-        if (state.phase != prev.phase).any():
+        if state.phase.tobytes() != prev.phase.tobytes():  # a phase changed (cheaper than an array test)
             closed = (state.phase >= LIFT) & (state.phase != RELEASE) & (prev.phase < LIFT)
             if closed.any():
                 self.close_time[closed] = state.t[closed]

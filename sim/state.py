@@ -75,6 +75,15 @@ class State:
         return self.q[:, FINGER_Q0:]
 
 
+def assemble(**values: np.ndarray) -> State:
+    """A State from all its fields, without the frozen dataclass's ``__init__`` (which sets each of the
+    15 fields through ``object.__setattr__``; the step builds one State per step). Same object as
+    ``State(**values)``."""
+    out = object.__new__(State)
+    out.__dict__.update(values)
+    return out
+
+
 def components(x: np.ndarray) -> np.ndarray:
     """``(B, N, 3)`` -> its ``(3, B, N)`` view (a contiguous array for the State's own buffers)."""
     return x.transpose(2, 0, 1)

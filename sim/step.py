@@ -35,7 +35,7 @@ from . import aim, contact, fingers, forces
 from .kinematics import FINGER_Q0, local_components, matrix_to_euler, world_components
 from .model import Model
 from .names import OBJECT_INDEX
-from .state import APPROACH, CARRY, CLOSE, LIFT, RELEASE, State
+from .state import APPROACH, CARRY, CLOSE, LIFT, RELEASE, State, assemble
 
 N_HAND = OBJECT_INDEX
 _N_PHASES = 5
@@ -53,15 +53,6 @@ def _true(mask: np.ndarray) -> int:
 def _subset(count: int, batch: int, mask: np.ndarray) -> np.ndarray | None:
     """Rows of ``mask`` (None when it is the whole batch)."""
     return None if count == batch else np.flatnonzero(mask)
-
-
-def _blend(count: int, batch: int, mask: np.ndarray, new: np.ndarray, old: np.ndarray) -> np.ndarray:
-    """``new`` where ``mask`` (batch on the last axis); skips the select when all or none apply."""
-    if count == batch:
-        return new
-    if count == 0:
-        return old
-    return np.where(mask, new, old)
 
 
 def step(model: Model, state: State) -> State:
@@ -120,28 +111,34 @@ def step(model: Model, state: State) -> State:
     ground_on = state.ground_on
     if model.any_paper_ground:
         ground_on = ground_on & ~(model.ground_paper & collided[:, OBJECT_INDEX])
-    if n[LIFT] or n[CARRY]:
-        coupled = contact.held(collided) & ((phase == LIFT) | (phase == CARRY))
+    n_hold = n[LIFT] + n[CARRY]
+    if n_hold:
+        coupled = contact.held(collided)
+        if n_hold < batch:
+            coupled &= (phase == LIFT) | (phase == CARRY)
     else:
         coupled = np.zeros(batch, dtype=bool)
-    if _true(coupled):  # the ground spring's damping sees the pair (and the lift force) move
-        mass = np.where(coupled, model.total_mass, model.object_mass)
-        push = np.where(coupled & (phase == LIFT), model.lift_force, 0.0)
-        f_obj = forces.object_external(model, obj, v_obj, ground_on, mass, push)
+    n_coupled = _true(coupled)
+    if n_coupled:  # the ground spring's damping sees the pair (and the lift force) move
+        lifting = None if n[LIFT] == 0 else (phase == LIFT)
+        f_obj = forces.object_external(model, obj, v_obj, ground_on, coupled=coupled, lifting=lifting)
     else:
         f_obj = forces.object_external(model, obj, v_obj, ground_on)
-    f_arm = np.zeros((3, batch))
+    f_arm = None  # the arm's force for each phase; a phase that is the whole batch needs no select
     if n[APPROACH]:
-        f = forces.approach_force(model, palm, v_palm, obj, v_obj, state.rot[:, :, 2].T)
-        f_arm = _blend(n[APPROACH], batch, phase == APPROACH, f, f_arm)
+        f_arm = forces.approach_force(model, palm, v_palm, obj, v_obj, state.rot[:, :, 2].T)
+        if n[APPROACH] < batch:
+            f_arm = np.where(phase == APPROACH, f_arm, 0.0)
     if n[CLOSE]:
-        f_arm = _blend(n[CLOSE], batch, phase == CLOSE, forces.stop_force(model, v_palm), f_arm)
+        f = forces.stop_force(model, v_palm)
+        f_arm = f if n[CLOSE] == batch else np.where(phase == CLOSE, f, 0.0 if f_arm is None else f_arm)
     if n[LIFT]:
-        f_arm = _blend(n[LIFT], batch, phase == LIFT, forces.lift_force(model), f_arm)
+        f = forces.lift_force(model)
+        f_arm = f if n[LIFT] == batch else np.where(phase == LIFT, f, 0.0 if f_arm is None else f_arm)
     if n[CARRY] or n[RELEASE]:
-        f = forces.carry_force(model, palm, v_palm, arm_target.T, coupled, f_obj)
-        f_arm = _blend(n[CARRY] + n[RELEASE], batch, phase >= CARRY, f, f_arm)
-    n_coupled = _true(coupled)
+        f = forces.carry_force(model, palm, v_palm, arm_target.T, coupled, f_obj, all_held=n_coupled == batch)
+        n_arm = n[CARRY] + n[RELEASE]
+        f_arm = f if n_arm == batch else np.where(phase >= CARRY, f, 0.0 if f_arm is None else f_arm)
     if n_coupled:
         f_palm, f_obj_total, stored = forces.transfer(
             model, f_arm, f_obj, v_palm, v_obj, coupled, state.inst, all_coupled=n_coupled == batch
@@ -253,7 +250,7 @@ def step(model: Model, state: State) -> State:
     q[:, :3] = palm_new.T
     q[:, 3:FINGER_Q0] = euler
     q[:, FINGER_Q0:] = finger_q
-    return State(
+    return assemble(
         t=state.t + dt,
         phase=phase,
         pos=pos_new.transpose(1, 2, 0),
