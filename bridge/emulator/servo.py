@@ -5,6 +5,12 @@ computed from elapsed time (monotonic clock) whenever the servo is touched, neve
 servo moves toward its goal at its speed limit while torque is on, and stops at an obstacle set with
 :meth:`EmulatedServo.block_at`.
 
+Positions are in the frame the servo reports (present and goal position). Feetech STS firmware
+reports ``(encoder - homing offset) mod 4096`` (register 31, "position correction"), which moves the
+encoder's 4095/0 seam; :meth:`EmulatedServo.set_position` takes the encoder position (a hand turning
+the horn), and writing the offset re-labels the shaft's present position accordingly. Dynamixel
+homing offsets are not modelled (the register is stored, readings are unchanged).
+
 Thread safety: every public method takes the emulator's lock, so tests may inspect a servo while the
 emulator thread answers requests.
 """
@@ -90,6 +96,8 @@ class EmulatedServo:
         for name, reg in regs.items():
             for a in range(reg.address, reg.address + reg.size):
                 self._owner[a] = name
+        self._offset_applies = rules.name.startswith("feetech") and self.model.has("homing_offset")
+        self._turn = int(self.model.ticks_per_rev)
         lo, hi = self.model.tick_range
         self.limits: tuple[int, int] = tuple(spec.limits) if spec.limits else (lo, hi)  # type: ignore[assignment]
         start = spec.initial_position
@@ -315,13 +323,23 @@ class EmulatedServo:
             return result
         if "torque_enable" in touched and self._latched():
             new[self._torque_address] = 0  # after a shutdown only a reboot (or clearing the fault) re-enables
+        old_offset = self._offset() if "homing_offset" in touched else 0
         self._mem[:] = new  # present-value registers are read-only, so what they show is unchanged
+        if "homing_offset" in touched and self._offset() != old_offset:
+            self._pos = float((self._pos + old_offset - self._offset()) % self._turn)
+            self._shown = None
+            self._refresh(0.0, self._pos)
         return result
+
+    def _offset(self) -> int:
+        """The Feetech homing offset the readings subtract (0 where the model has none modelled)."""
+        return self._get("homing_offset") if self._offset_applies else 0
 
     def reboot(self, now: float) -> None:
         """REBOOT: faults cleared, torque off, RAM back to power-on values, holding where it is."""
         self._advance(now)
-        pos = self._pos
+        offset = self._offset()
+        pos = float((self._pos + offset) % self._turn) if offset else self._pos  # the shaft stays put
         self._fault_bits = 0
         self._power_on()
         self._pos = pos
@@ -367,16 +385,19 @@ class EmulatedServo:
 
     @property
     def position(self) -> float:
-        """The shaft position (ticks, fractional while moving)."""
+        """The shaft position as the servo reports it (ticks, fractional while moving)."""
         with self._lock:
             self._advance()
             return self._pos
 
     def set_position(self, ticks: float) -> None:
-        """Move the shaft from outside (e.g. a person turning a finger with torque off)."""
+        """Move the shaft from outside (e.g. a person turning a finger with torque off). ``ticks``
+        is the encoder position; with a Feetech homing offset the servo then reports
+        ``(ticks - offset) mod 4096``."""
         with self._lock:
             self._advance()
-            self._pos = float(ticks)
+            offset = self._offset()
+            self._pos = float((ticks - offset) % self._turn if offset else ticks)
             self._refresh(0.0, self._pos)
 
     @property
