@@ -62,7 +62,17 @@ def start(hand_path: Path, port: str, *extra: str) -> subprocess.Popen:
     )
 
 
+TENDON5_FACTS = [(-1.35, 1), (-2.42, -1), (-2.42, 1), (-2.42, -1), (-2.42, 1)]  # (offset, direction)
+
+
+def check_tendon5_facts(hand) -> None:
+    """The expected numbers in these tests assume tendon5's offsets and directions."""
+    facts = [(s.offset, s.calibration.direction) for s in hand.servos]
+    assert facts == TENDON5_FACTS, "config/hands/tendon5.yaml changed: update the expected numbers"
+
+
 def emulator_at_zero(hand) -> Emulator:
+    check_tendon5_facts(hand)
     emu = Emulator.from_hand(hand)
     emu.start()
     for sid, z in ZERO.items():

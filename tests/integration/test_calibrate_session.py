@@ -73,6 +73,15 @@ def comments(text: str) -> list[str]:
 
 # --- Feetech STS: tendon5, one servo per finger; servo 2's travel crosses the seam --------------
 
+TENDON5_FACTS = [(-1.35, 1), (-2.42, -1), (-2.42, 1), (-2.42, -1), (-2.42, 1)]  # (offset, direction)
+
+
+def check_tendon5_facts(hand) -> None:
+    """The expected numbers in these tests assume tendon5's offsets and directions."""
+    facts = [(s.offset, s.calibration.direction) for s in hand.servos]
+    assert facts == TENDON5_FACTS, "config/hands/tendon5.yaml changed: update the expected numbers"
+
+
 # The zero pose (every joint at 0) of each servo, as its encoder reads it.
 ZERO_POSE = {1: 1200, 2: 300, 3: 500, 4: 2048, 5: 520}
 
@@ -104,6 +113,7 @@ def tendon(tmp_path):
     path = tmp_path / "tendon.yaml"
     shutil.copy(config_dir() / "hands" / "tendon5.yaml", path)
     hand = load_hand(path)
+    check_tendon5_facts(hand)
     with Emulator.from_hand(hand) as emu:
         for sid, z in ZERO_POSE.items():
             emu.set_position(sid, z)
