@@ -57,7 +57,10 @@ class DriveConfig:
     realtime: bool = True  # sleep to hold the rate; False runs as fast as the bus answers
     stale_limit_s: float = 0.1  # a servo without a fresh position this long stops the run
     on_fault: str = "stop"  # "stop" or "warn"
-    read_loads: bool = True
+    # Which loads to read each cycle: "always" (every servo, every cycle: complete logs, one more sync
+    # read per cycle), "contact" (only servos with a load_threshold, only while the fingers close:
+    # what closing on contact needs, at a fraction of the bus time), or "never".
+    read_loads: str = "always"
     ramp_speed_fraction: float = 0.25
     check_models: bool = True
 
@@ -105,6 +108,8 @@ class Driver:
         self.buses = dict(buses)
         self.source = source
         self.config = config or DriveConfig()
+        if self.config.read_loads not in ("always", "contact", "never"):
+            raise ValueError(f"read_loads must be always, contact or never, got {self.config.read_loads!r}")
         self.dt = 1.0 / self.config.rate_hz if self.config.rate_hz else source.dt
         self.log = log
         self.progress = progress
@@ -133,13 +138,17 @@ class Driver:
             bus.write_goals({sid: goals[sid] for sid in self._ids_on[name]})
         self._goals = dict(goals)
 
-    def _read(self) -> tuple[dict[int, Reading], dict[int, Reading]]:
+    def _read(self, phase: str = "") -> tuple[dict[int, Reading], dict[int, Reading]]:
         positions: dict[int, Reading] = {}
         loads: dict[int, Reading] = {}
+        mode = self.config.read_loads
         for name, bus in self.buses.items():
             ids = self._ids_on[name]
             positions.update(bus.read_positions(ids))
-            if self.config.read_loads:
+            if mode == "contact":
+                ids = [sid for sid in ids if self.hand.servo(sid).load_threshold is not None]
+                ids = ids if phase == "close" else []
+            if mode != "never" and ids:
                 loads.update(bus.read_loads(ids))
         return positions, loads
 
@@ -360,7 +369,7 @@ class Driver:
             limited = jm.limit(q, self._goals, self.dt)
             result.limit_events += len(limited.events)
             self._write(limited.goals)
-            positions, loads = self._read()
+            positions, loads = self._read(target.phase)
             cycle_ms = (self.clock() - c0) * 1000.0
             result.cycle_ms.append(cycle_ms)
             events = [str(e) for e in limited.events if e.kind != "speed"]

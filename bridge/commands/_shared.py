@@ -71,6 +71,13 @@ def add_drive_options(p: argparse.ArgumentParser) -> None:
         default="stop",
         help="on an overload/overheating report: stop safely (default) or log and go on",
     )
+    p.add_argument(
+        "--loads",
+        choices=("always", "contact", "never"),
+        default="always",
+        help="which loads to read each cycle: every servo (default), only the contact-sensing servos "
+        "while the fingers close (saves a sync read per cycle), or none",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 

@@ -38,7 +38,7 @@ def drive_source(args: argparse.Namespace, hand, source, *, scenario=None, kind:
     _shared.confirm(f"Move {len(hand.servos)} servos of {hand.name} on {where} with torque on?", args.yes)
     buses = {name: bus_for(hand, name) for name in hand.buses}
     log_path = args.log or _shared.default_log_path(kind)
-    config = DriveConfig(rate_hz=args.rate, on_fault=args.on_fault)
+    config = DriveConfig(rate_hz=args.rate, on_fault=args.on_fault, read_loads=args.loads)
     with DriveLogWriter(
         log_path, hand.ids, _shared.log_meta(hand, scenario, mode=kind, source=source.description)
     ) as log:

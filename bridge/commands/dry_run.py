@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
         clock, sleep = virtual, virtual.advance
     buses = {name: bus_for(hand, name, clock=clock, obstacle=obstacle) for name in hand.buses}
     log_path = args.log or _shared.default_log_path("dry-run")
-    config = DriveConfig(rate_hz=args.rate, on_fault=args.on_fault)
+    config = DriveConfig(rate_hz=args.rate, on_fault=args.on_fault, read_loads=args.loads)
     with DriveLogWriter(log_path, hand.ids, _shared.log_meta(hand, scenario, mode="dry-run")) as log:
         driver = Driver(
             hand,

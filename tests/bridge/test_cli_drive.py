@@ -140,3 +140,20 @@ def test_dry_run_closes_on_load_when_the_real_object_is_bigger(tmp_path, capsys)
     assert {"thumb_proximal_x", "index_proximal_x", "middle_proximal_x"} <= set(held)
     assert main(["dry-run", "--log", str(tmp_path / "n.csv"), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["closed_on_load"] == {}
+
+
+def test_loads_read_only_for_contact_while_closing(tmp_path, capsys):
+    import json
+
+    log = tmp_path / "c.csv"
+    args = ["dry-run", "--loads", "contact", "--contact-margin", "0.003", "--log", str(log), "--json"]
+    assert main(args) == 0
+    assert "index_proximal_x" in json.loads(capsys.readouterr().out)["closed_on_load"]
+    rows = read_csv_log(log)
+    phases = rows.column("phase")
+    thumb = rows.column("load.1")  # a finger servo with a load threshold
+    wrist = rows.column("load.20")  # no threshold: never read
+    assert all(v == "" for v, p in zip(thumb, phases, strict=True) if p != "close")
+    assert any(v != "" for v, p in zip(thumb, phases, strict=True) if p == "close")
+    assert set(wrist) == {""}
+    assert set(rows.column("ok.20")) == {"1"}  # positions are still read every cycle
