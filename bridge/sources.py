@@ -44,6 +44,7 @@ class SimulationSource(TargetSource):
     """
 
     def __init__(self, scenario):
+        from sim.metrics import MetricsAccumulator
         from sim.model import build_model
         from sim.state import initial_state
         from sim.step import step
@@ -51,6 +52,7 @@ class SimulationSource(TargetSource):
         self.scenario = scenario
         self.model = build_model([scenario])
         self.state = initial_state(self.model)
+        self._metrics = MetricsAccumulator(self.model, self.state)
         self._step = step
         self.dt = float(scenario.dt)
         self.total = int(scenario.steps)
@@ -62,9 +64,15 @@ class SimulationSource(TargetSource):
             return None
         if self._k > 0:
             self.state = self._step(self.model, self.state)
+            self._metrics.update(self.model, self.state)
         self._k += 1
         s = self.state
         return Target(float(s.t[0]), PHASES[int(s.phase[0])], np.array(s.q[0], dtype=float))
+
+
+    def metrics(self):
+        """The simulation's evaluation (``sim.metrics.Metrics``) of the steps run so far."""
+        return self._metrics.finish(self.model, self.state)[0]
 
 
 class ReplaySource(TargetSource):

@@ -81,6 +81,8 @@ def run(args: argparse.Namespace) -> int:
         "log_rows": rows,
     }
     summary.update(_grasp(source))
+    m = source.metrics()
+    summary.update(grasped=m.grasped, lifted=m.lifted, simulation_passed=m.passed)
     _shared.print_summary(summary, args.json)
     return 0
 

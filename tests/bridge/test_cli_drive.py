@@ -2,6 +2,7 @@
 torque-off, and Ctrl-C / SIGTERM in the middle of a dry-run."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -23,7 +24,8 @@ def test_dry_run_with_defaults_writes_a_log_and_a_summary(tmp_path, capsys, monk
     monkeypatch.chdir(tmp_path)
     assert main(["dry-run"]) == 0
     out = capsys.readouterr().out
-    assert "stopped_by      end" in out
+    assert re.search(r"^stopped_by +end$", out, re.M)
+    assert re.search(r"^grasped +True$", out, re.M) and re.search(r"^lifted +True$", out, re.M)
     logs = list((tmp_path / "runs").glob("dry-run-*.csv"))
     assert len(logs) == 1
     log = read_csv_log(logs[0])
