@@ -359,7 +359,7 @@ class Driver:
             self._log(self.clock() - self._t0, "ramp", first.q, positions, loads, cycle_ms, late, event)
             result.ramp_cycles += 1
             if self.progress:
-                self.progress.update(k, total, "ramp", self.dt)
+                self.progress.update(k, total, "ramp")
         target: Target | None = first
         while target is not None:
             k += 1
@@ -389,7 +389,7 @@ class Driver:
             )
             result.cycles += 1
             if self.progress:
-                self.progress.update(k, total, target.phase, self.dt)
+                self.progress.update(k, total, target.phase)
             target = self.source.next()
         result.held_joints = dict(self._hold)
 

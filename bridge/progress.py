@@ -20,8 +20,11 @@ class Progress:
         *,
         interval_s: float = 0.25,
         enabled: bool | None = None,
+        unit: str = "cycle",
     ):
         self.label = label
+        self.unit = unit
+        self._start = time.monotonic()
         self.stream = stream if stream is not None else sys.stderr
         self.enabled = self.stream.isatty() if enabled is None else enabled
         self.interval_s = interval_s
@@ -35,8 +38,11 @@ class Progress:
         if now - self._last < self.interval_s and cycle < total:
             return
         self._last = now
+        if seconds_per_cycle <= 0 and cycle > 0:  # estimate from the rate so far
+            seconds_per_cycle = (now - self._start) / cycle
         left = max(0, total - cycle) * seconds_per_cycle
-        text = f"\r{self.label}: cycle {cycle}/{total}  phase {phase:<8}  {left:5.1f} s left"
+        where = f"  phase {phase:<8}" if phase else ""
+        text = f"\r{self.label}: {self.unit} {cycle}/{total}{where}  {left:5.1f} s left"
         self.stream.write(text)
         self.stream.flush()
         self._shown = True

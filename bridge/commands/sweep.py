@@ -91,10 +91,19 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(
             f"every combination is invalid; first: {next(iter(invalid.values()))}", where="--grid"
         )
-    if sys.stderr.isatty():
-        print(f"sweep: {len(scenarios)} scenarios × {base.steps} steps as one batch", file=sys.stderr)
+    from bridge.progress import Progress
+
+    steps = max(sc.steps for _, sc in scenarios)
+    progress = Progress(f"sweep of {len(scenarios)} scenarios", unit="step")
+    done = [0]
+
+    def on_step(model, state) -> None:
+        done[0] += 1
+        progress.update(done[0], steps, "")
+
     keep_freed_memory()  # a big batch allocates large arrays every step: reuse them (process-wide)
-    result = simulate([sc for _, sc in scenarios])
+    result = simulate([sc for _, sc in scenarios], on_step=on_step if progress.enabled else None)
+    progress.done()
     by_index = dict(zip((i for i, _ in scenarios), result.metrics, strict=True))
     rows = []
     for i, combo in enumerate(combos):
