@@ -90,6 +90,27 @@ class EmulatedServo:
         self._order = self.model.byte_order
         self._torque_address = regs["torque_enable"].address
         self._shown: tuple | None = None  # what the present-value registers show (skip rewriting them)
+        # name -> (first address, end address, the Register if signed else None): _get without lookups
+        self._layout: dict[str, tuple[int, int, Register | None]] = {
+            name: (r.address, r.address + r.size, None if r.sign_bit is None else r)
+            for name, r in regs.items()
+        }
+        # facts computed from registers (limits, speed cap, reply level...), dropped whenever a register
+        # other than the goal and the present values is written (see _touch)
+        self._derived: dict[str, object] = {}
+        self._plain = frozenset(
+            n
+            for n in (
+                "goal_position",
+                "present_position",
+                "moving",
+                self.facts.velocity_register,
+                self.facts.load_register,
+            )
+            if n in regs
+        )
+        self._has_moving = "moving" in regs
+        self._checks: dict[tuple[int, int], tuple] = {}  # (address, length) -> what _check can precompute
         size = max(rules.memory_size, max(r.address + r.size for r in regs.values()))
         self._mem = bytearray(size)
         self._owner: list[str | None] = [None] * size
@@ -126,15 +147,25 @@ class EmulatedServo:
         return reg if reg is not None else self.model.reg(name)  # the model's KeyError names it
 
     def _get(self, name: str) -> int:
-        reg = self._reg(name)
-        raw = int.from_bytes(self._mem[reg.address : reg.address + reg.size], self._order)
-        return raw if reg.sign_bit is None else decode_value(reg, raw)
+        layout = self._layout.get(name)
+        if layout is None:
+            self.model.reg(name)  # raises the KeyError naming the model
+        start, end, signed = layout
+        raw = int.from_bytes(self._mem[start:end], self._order)
+        return raw if signed is None else decode_value(signed, raw)
 
     def _set(self, name: str, value: int) -> None:
         reg = self._reg(name)
         raw = encode_value(reg, int(value))
         self._mem[reg.address : reg.address + reg.size] = raw.to_bytes(reg.size, self._order)
         self._shown = None
+        if name not in self._plain:
+            self._derived.clear()
+
+    def _touch(self, touched: set[str] | frozenset[str]) -> None:
+        """Registers ``touched`` were written: forget the facts derived from them."""
+        if not touched <= self._plain:
+            self._derived.clear()
 
     def _set_clamped(self, name: str, value: float) -> None:
         reg = self._reg(name)
@@ -149,6 +180,7 @@ class EmulatedServo:
     def _power_on(self) -> None:
         """Power-on memory: register defaults, model number, per-model facts, then the spec."""
         self._mem[:] = bytes(len(self._mem))
+        self._derived.clear()
         for name, reg in self.model.registers.items():
             if reg.default:
                 self._set(name, reg.default)
@@ -177,6 +209,12 @@ class EmulatedServo:
         return bool(self._fault_bits)
 
     def _limits_active(self) -> bool:
+        active = self._derived.get("limits_active")
+        if active is None:
+            active = self._derived["limits_active"] = self._compute_limits_active()
+        return active  # type: ignore[return-value]
+
+    def _compute_limits_active(self) -> bool:
         lo, hi = self._get("min_position_limit"), self._get("max_position_limit")
         if self.model.has("operating_mode"):
             mode = self._get("operating_mode")
@@ -186,14 +224,29 @@ class EmulatedServo:
                 return False
         return not (lo == 0 and hi == 0)  # AX wheel mode / Feetech multi-turn
 
+    def _clamp_range(self) -> tuple[int, int] | None:
+        """(min, max) position limits the goal is clamped to, or None when the firmware does not clamp."""
+        d = self._derived
+        if "clamp" not in d:
+            clamps = self.rules.goal_outside_limits == "clamp" and self._limits_active()
+            d["clamp"] = self._position_limits() if clamps else None
+        return d["clamp"]  # type: ignore[return-value]
+
     def _target(self) -> int:
         goal = self._get("goal_position")
-        if self.rules.goal_outside_limits == "clamp" and self._limits_active():
-            goal = min(max(goal, self._get("min_position_limit")), self._get("max_position_limit"))
+        clamp = self._clamp_range()
+        if clamp is not None:
+            goal = min(max(goal, clamp[0]), clamp[1])
         return goal
 
     def speed(self) -> float:
         """The speed limit on the way to the goal (ticks/s)."""
+        v = self._derived.get("speed")
+        if v is None:
+            v = self._derived["speed"] = self._compute_speed()
+        return v  # type: ignore[return-value]
+
+    def _compute_speed(self) -> float:
         f = self.facts
         cap = f.max_speed if self.spec.speed is None else float(self.spec.speed)
         if f.speed_limit_register and self.spec.speed is None:
@@ -237,7 +290,7 @@ class EmulatedServo:
             return
         self._set_clamped("present_position", pos)
         self._set_clamped(f.velocity_register, velocity / f.speed_unit)
-        if self.model.has("moving"):
+        if self._has_moving:
             self._set("moving", 1 if velocity else 0)
         self._set_clamped(f.load_register, load)
         self._shown = shown
@@ -246,12 +299,20 @@ class EmulatedServo:
 
     def answers(self, kind: str) -> bool:
         """Whether the Status Return Level lets the servo reply to a ``kind`` ("read"/"write")."""
-        level = self._get(self.rules.srl_register)
-        return kind in self.rules.srl_replies.get(level, frozenset({"read", "write"}))
+        kinds = self._derived.get("answers")
+        if kinds is None:
+            level = self._get(self.rules.srl_register)
+            kinds = self._derived["answers"] = self.rules.srl_replies.get(level, frozenset({"read", "write"}))
+        return kind in kinds  # type: ignore[operator]
 
     def return_delay_s(self) -> float:
         """Return Delay Time register × 2 µs."""
-        return self._get("return_delay_time") * 2e-6 if self.model.has("return_delay_time") else 0.0
+        delay = self._derived.get("return_delay")
+        if delay is None:
+            delay = self._derived["return_delay"] = (
+                self._get("return_delay_time") * 2e-6 if self.model.has("return_delay_time") else 0.0
+            )
+        return delay  # type: ignore[return-value]
 
     def read(self, address: int, length: int, now: float) -> tuple[WriteResult, bytes]:
         self._advance(now)
@@ -264,67 +325,119 @@ class EmulatedServo:
         """What the firmware would say to writing ``data`` at ``address`` (nothing is changed)."""
         return self._check(address, data)[0]
 
-    def _check(self, address: int, data: bytes) -> tuple[WriteResult, set[str], bytearray | None]:
-        """(verdict, registers touched, memory as it would be after the write or None past the end)."""
-        end = address + len(data)
-        if not data or end > len(self._mem):
-            return WriteResult.ACCESS, set(), None
-        names = self._owner[address:end]
-        new = bytearray(self._mem)
-        new[address:end] = data
-        if None in names:
-            return WriteResult.ACCESS, set(n for n in names if n), new
-        touched = set(names)
+    def _position_limits(self) -> tuple[int, int]:
+        """(Min, Max Position Limit) registers, decoded."""
+        limits = self._derived.get("limits")
+        if limits is None:
+            limits = self._derived["limits"] = (
+                self._get("min_position_limit"),
+                self._get("max_position_limit"),
+            )
+        return limits  # type: ignore[return-value]
+
+    def _layout_of(self, address: int, length: int) -> tuple:
+        """What a write of ``length`` bytes at ``address`` touches, independent of the memory:
+        (inside the table, registers named, an undefined byte among them, [(register, its static
+        complaint or "eeprom")] in address order). Cached per (address, length)."""
+        key = (address, length)
+        found = self._checks.get(key)
+        if found is not None:
+            return found
+        end = address + length
+        if not length or end > len(self._mem):
+            found = (False, frozenset(), False, ())
+        else:
+            names = self._owner[address:end]
+            touched = frozenset(n for n in names if n)
+            issues = []
+            for name in sorted(touched, key=lambda n: self._regs[n].address):
+                reg = self._regs[name]
+                if reg.access == "r":
+                    issues.append(WriteResult.ACCESS)
+                elif not self.rules.partial_writes and not address <= reg.address <= end - reg.size:
+                    issues.append(WriteResult.LENGTH)
+                elif reg.area == "eeprom":
+                    issues.append("eeprom")
+            found = (True, touched, None in names, tuple(issues))
+        self._checks[key] = found
+        return found
+
+    def _check(self, address: int, data: bytes) -> tuple[WriteResult, frozenset[str], int | None]:
+        """(verdict, registers touched, the goal position as the write would leave it: None when the
+        write does not touch it or lies past the end of the table)."""
+        inside, touched, undefined, issues = self._layout_of(address, len(data))
+        if not inside:
+            return WriteResult.ACCESS, touched, None
+        goal = self._peek("goal_position", address, data) if "goal_position" in touched else None
+        if undefined:
+            return WriteResult.ACCESS, touched, goal
         rules = self.rules
-        lock_reg = rules.eeprom_locked_by
-        locked = lock_reg is not None and lock_reg in self._regs and self._get(lock_reg) != 0
-        for name in touched:
-            reg = self._regs[name]
-            if reg.access == "r":
-                return WriteResult.ACCESS, touched, new
-            if not rules.partial_writes and (reg.address < address or reg.address + reg.size > end):
-                return WriteResult.LENGTH, touched, new
-            if locked and reg.area == "eeprom":
-                return WriteResult.LOCKED, touched, new
+        if issues:
+            lock_reg = rules.eeprom_locked_by
+            locked = lock_reg is not None and lock_reg in self._regs and self._get(lock_reg) != 0
+            for issue in issues:
+                if issue == "eeprom":
+                    if locked:
+                        return WriteResult.LOCKED, touched, goal
+                else:
+                    return issue, touched, goal
         if (
             "torque_enable" in touched
             and rules.torque_values
-            and new[self._torque_address] not in rules.torque_values
+            and data[self._torque_address - address] not in rules.torque_values
         ):
-            return WriteResult.RANGE, touched, new
-        if "goal_position" in touched and rules.goal_outside_limits == "refuse" and self._limits_active():
-            goal = self._decode(new, "goal_position")
-            if not self._decode(new, "min_position_limit") <= goal <= self._decode(new, "max_position_limit"):
-                return WriteResult.LIMIT, touched, new
-        return WriteResult.OK, touched, new
+            return WriteResult.RANGE, touched, goal
+        if goal is not None and rules.goal_outside_limits == "refuse" and self._limits_active():
+            if "min_position_limit" in touched or "max_position_limit" in touched:
+                lo = self._peek("min_position_limit", address, data)
+                hi = self._peek("max_position_limit", address, data)
+            else:
+                lo, hi = self._position_limits()
+            if not lo <= goal <= hi:
+                return WriteResult.LIMIT, touched, goal
+        return WriteResult.OK, touched, goal
 
-    def _decode(self, mem: bytearray, name: str) -> int:
-        reg = self._reg(name)
-        raw = int.from_bytes(mem[reg.address : reg.address + reg.size], self._order)
-        return raw if reg.sign_bit is None else decode_value(reg, raw)
+    def _peek(self, name: str, address: int, data: bytes) -> int:
+        """Register ``name`` (decoded) as it would be after writing ``data`` at ``address``."""
+        start, end, signed = self._layout[name]
+        w_end = address + len(data)
+        if address <= start and end <= w_end:
+            raw_bytes = data[start - address : end - address]
+        elif end <= address or w_end <= start:
+            raw_bytes = self._mem[start:end]
+        else:
+            buf = bytearray(self._mem[start:end])
+            lo, hi = max(start, address), min(end, w_end)
+            buf[lo - start : hi - start] = data[lo - address : hi - address]
+            raw_bytes = buf
+        raw = int.from_bytes(raw_bytes, self._order)
+        return raw if signed is None else decode_value(signed, raw)
 
     def write(self, address: int, data: bytes, now: float, instruction: str = "write") -> WriteResult:
         """Apply a write as the firmware would; record it (and the goal in it) either way."""
         self._advance(now)
         data = bytes(data)
-        result, touched, new = self._check(address, data)
+        result, touched, value = self._check(address, data)
         self.counters["writes"] += 1
         self.writes.append(WriteRecord(now, address, data, instruction, result))
-        if "goal_position" in touched and new is not None:
-            value = self._decode(new, "goal_position")
+        if value is not None:
             lo, hi = self.limits
             goal = GoalWrite(now, value, result is WriteResult.OK, lo <= value <= hi)
             self.goal_writes.append(goal)
             if not goal.within_limits:
                 self._violations.append(goal)
                 self.counters["violations"] += 1
-        if result is not WriteResult.OK or new is None:
+        if result is not WriteResult.OK:  # also every write past the end of the table (ACCESS)
             self.counters["refused"] += 1
             return result
-        if "torque_enable" in touched and self._latched():
-            new[self._torque_address] = 0  # after a shutdown only a reboot (or clearing the fault) re-enables
+        # after a shutdown only a reboot (or clearing the fault) re-enables torque
+        keep_off = "torque_enable" in touched and self._latched()
         old_offset = self._offset() if "homing_offset" in touched else 0
-        self._mem[:] = new  # present-value registers are read-only, so what they show is unchanged
+        # present-value registers are read-only, so what they show is unchanged
+        self._mem[address : address + len(data)] = data
+        if keep_off:
+            self._mem[self._torque_address] = 0
+        self._touch(touched)
         if "homing_offset" in touched and self._offset() != old_offset:
             self._pos = float((self._pos + old_offset - self._offset()) % self._turn)
             self._shown = None
@@ -358,7 +471,12 @@ class EmulatedServo:
 
     def alert(self) -> bool:
         """Protocol 2.0: Hardware Error Status is non-zero (the Alert bit of every status)."""
-        return self.model.has("hardware_error_status") and self._get("hardware_error_status") != 0
+        alert = self._derived.get("alert")
+        if alert is None:
+            alert = self._derived["alert"] = (
+                self.model.has("hardware_error_status") and self._get("hardware_error_status") != 0
+            )
+        return alert  # type: ignore[return-value]
 
     # --- test hooks and inspection (public, locked) ------------------------------------------------
 
