@@ -19,10 +19,12 @@ from types import ModuleType
 from typing import ClassVar
 
 import dynamixel_sdk
+from dynamixel_sdk.protocol2_packet_handler import Protocol2PacketHandler
 
 from bridge.buses.base import StatusDecode
 from bridge.buses.sdkbus import SerialSdkBus
 from bridge.servo_models import ServoModel
+from bridge.wire.crc import crc16
 
 __all__ = ["Dynamixel1Bus", "Dynamixel2Bus", "DynamixelBus"]
 
@@ -39,6 +41,14 @@ P2_ERROR_NUMBERS = {
 P2_ALERT = 0x80
 # Protocol 1.0 error bits that are hardware faults; the others say the instruction was refused.
 P1_FAULT_BITS = 0x01 | 0x04 | 0x20  # input voltage, overheating, overload
+
+
+class _Protocol2Handler(Protocol2PacketHandler):
+    """The SDK's Protocol 2.0 packet handler; only its CRC differs: the same CRC-16 (poly 0x8005),
+    computed with a table built once instead of on every call (it runs for every packet)."""
+
+    def updateCRC(self, crc_accum, data_blk_ptr, data_blk_size):  # noqa: N802 - SDK method name
+        return crc16(data_blk_ptr[:data_blk_size], crc_accum)
 
 
 class DynamixelBus(SerialSdkBus):
@@ -70,6 +80,9 @@ class Dynamixel2Bus(DynamixelBus):
     id_range = range(0, 253)  # 0..252 (0xFC); 0xFD is never used, 0xFE is broadcast
     has_sync_read = True
     _ID_AT, _ERROR_AT, _DATA_AT = 4, 8, 9
+
+    def _new_packet_handler(self):
+        return _Protocol2Handler()
 
     def _rx(self) -> tuple[list[int], int]:
         return self._ph.rxPacket(self._port, False)

@@ -152,3 +152,19 @@ def test_close_twice_and_after_the_port_vanished(wire):
     bus.close()
     bus.close()
     assert not bus.is_open
+
+
+def test_dynamixel2_packet_handler_crc_equals_the_sdks_own():
+    import random
+
+    import dynamixel_sdk
+
+    from bridge.buses.dynamixel import _Protocol2Handler
+
+    sdk, ours = dynamixel_sdk.PacketHandler(2.0), _Protocol2Handler()
+    rng = random.Random(7)
+    for n in (0, 1, 9, 14, 40, 300):
+        data = [rng.randrange(256) for _ in range(n + 3)]
+        for start in (0, 0x1234, 0xFFFF):
+            assert ours.updateCRC(start, data, n) == sdk.updateCRC(start, data, n)
+    assert ours.updateCRC(0, list(b"123456789"), 9) == 0xFEE8
