@@ -117,6 +117,24 @@ def fresh_values(readings: Mapping[int, Reading]) -> dict[int, int]:
     return {sid: r.value for sid, r in readings.items() if r.ok and r.value is not None}
 
 
+class _Group:
+    """Servos whose item lives at the same (address, size): one sync op. ``reg`` is the first
+    servo's register (what goes on the wire); ``regs`` each servo's own (for its sign encoding)."""
+
+    __slots__ = ("ids", "reg", "regs", "regs_by_id", "single", "sync")
+
+    def __init__(self, reg: Register, ids: tuple[int, ...], regs: tuple[Register, ...], sync, single):
+        self.reg = reg
+        self.ids = ids
+        self.regs = regs
+        self.sync: list[int] = sync  # read with one sync read
+        self.single: list[int] = single  # read one by one (protocol or model has no sync read)
+        self.regs_by_id = dict(zip(ids, regs, strict=True))
+
+
+_MAX_PLANS = 64  # cached transaction plans per bus (callers use a handful of ID sets)
+
+
 class Bus(ABC):
     """One servo bus. Construct, then ``open()`` (or use it as a context manager); ``close()`` is
     idempotent and safe after a failed open.
@@ -190,6 +208,10 @@ class Bus(ABC):
         self._last_status: dict[int, int] = {}
         self._faults: dict[int, tuple[str, ...]] = {}
         self._unsettled = False  # the last transaction had a failed try, whose replies may still come
+        # (model name, error byte) -> StatusDecode: _decode_status is a pure function of the two
+        self._status_cache: dict[tuple[str, int], StatusDecode] = {}
+        # (item name, servo IDs) -> how a transaction on them is grouped (``servos`` is fixed once made)
+        self._plans: dict[tuple[str, tuple[int, ...]], tuple[_Group, ...]] = {}
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -283,6 +305,8 @@ class Bus(ABC):
                 first = first or (sid, ticks, None)
                 continue
             lo, hi = self.safe_ranges[sid]
+            if type(ticks) is int and lo <= ticks <= hi:  # the usual case, without the ABC check
+                continue
             if isinstance(ticks, bool) or not isinstance(ticks, numbers.Integral):
                 problems.append(f"servo {sid}: goal {ticks!r} is not a whole number of ticks")
             elif not lo <= ticks <= hi:
@@ -378,12 +402,12 @@ class Bus(ABC):
         """Any control-table item by name (see ``servo_models``), decoded, per servo, with retries."""
         self._require_open()
         ids = self._check_ids(ids)
-        for sid in ids:
-            self.servos[sid].reg(name)  # KeyError naming the model if it has no such item
+        plan = self._plan(name, ids)  # KeyError naming the model if it has no such item
+        regs = {sid: reg for g in plan for sid, reg in g.regs_by_id.items()}
         with self._lock:
             results: dict[int, Reading] = {}
-            attempts = Counter()
-            pending = list(ids)
+            attempts = dict.fromkeys(ids, 0)
+            pending = ids
             reasons: dict[int, str] = {}
             self._settle_line()
             for attempt in range(self.retries + 1):
@@ -395,26 +419,29 @@ class Bus(ABC):
                 raw = self._read_once(name, pending, reasons)
                 now = self._clock()
                 failed = []
+                faults = self._faults
+                stats = self.stats
                 for sid in pending:
-                    attempts[sid] += 1
+                    tries = attempts[sid] = attempts[sid] + 1
                     value = raw.get(sid)
                     if value is None:
-                        self.stats.attempt_failures[sid] += 1
+                        stats.attempt_failures[sid] += 1
                         failed.append(sid)
                         continue
-                    model = self.servos[sid]
-                    fault = self._faults.get(sid)
+                    reg = regs[sid]
+                    fault = faults.get(sid)
                     results[sid] = Reading(
-                        decode_value(model.reg(name), value),
+                        value if reg.sign_bit is None else decode_value(reg, value),
                         True,
                         now,
-                        attempts=attempts[sid],
-                        fault=", ".join(fault) if fault else None,
+                        None,
+                        tries,
+                        ", ".join(fault) if fault else None,
                     )
-                    self.stats.consecutive_failures[sid] = 0
+                    stats.consecutive_failures[sid] = 0
                 pending = failed
             # replies to a failed try may still be on their way: the next transaction settles first
-            self._unsettled = any(n > 1 for n in attempts.values()) or bool(pending)
+            self._unsettled = bool(pending) or any(n > 1 for n in attempts.values())
             for sid in pending:
                 self.stats.read_failures[sid] += 1
                 self.stats.consecutive_failures[sid] += 1
@@ -463,7 +490,8 @@ class Bus(ABC):
         self._failure_seen[servo_id] = reason
 
     def _decode_status(self, model: ServoModel, error_byte: int) -> StatusDecode:
-        """Default: every known bit of ``model.error_bits`` is a hardware fault; unknown bits ignored."""
+        """Default: every known bit of ``model.error_bits`` is a hardware fault; unknown bits ignored.
+        Overrides must depend only on the model and the byte: the bus caches the result per pair."""
         names = tuple(name for bit, name in model.error_bits.items() if error_byte & bit)
         return StatusDecode(faults=names)
 
@@ -522,19 +550,24 @@ class Bus(ABC):
         """Decode the status bytes the last hook recorded; update faults; return them per servo."""
         seen, self._status_seen = self._status_seen, {}
         decoded = {}
+        last, servos, cache = self._last_status, self.servos, self._status_cache
         for sid, byte in seen.items():
-            previous = self._last_status.get(sid)
-            self._last_status[sid] = byte
-            model = self.servos.get(sid)
+            previous = last.get(sid)
+            last[sid] = byte
+            model = servos.get(sid)
             if model is None:
                 continue
-            dec = self._decode_status(model, byte)
+            dec = cache.get((model.name, byte))
+            if dec is None:
+                dec = cache[(model.name, byte)] = self._decode_status(model, byte)
             faults = dec.faults
-            if dec.detail and previous == byte and self._faults.get(sid):
+            if not dec.detail:
+                pass
+            elif previous == byte and self._faults.get(sid):
                 faults = self._faults[sid]  # same alert as last time: no need to ask again
-            elif dec.detail and detail_ok and model.has("hardware_error_status"):
+            elif detail_ok and model.has("hardware_error_status"):
                 faults = faults + self._hardware_detail(sid, model)
-            elif dec.detail and not faults:
+            elif not faults:
                 faults = self._faults.get(sid) or ("hardware error",)
             self._faults[sid] = faults
             decoded[sid] = dec
@@ -559,41 +592,60 @@ class Bus(ABC):
             groups.setdefault((reg.address, reg.size), []).append(sid)
         return groups
 
+    def _plan(self, name: str, ids: Iterable[int]) -> tuple[_Group, ...]:
+        """``_groups`` with each group's registers and its sync-read / single-read split, cached per
+        (name, IDs in order). Raises the model's KeyError if a servo has no such item."""
+        key = (name, tuple(ids))
+        plan = self._plans.get(key)
+        if plan is None:
+            groups = []
+            for group in self._groups(name, key[1]).values():
+                sync = [s for s in group if self.has_sync_read and self.servos[s].sync_read]
+                groups.append(
+                    _Group(
+                        self.servos[group[0]].reg(name),
+                        tuple(group),
+                        tuple(self.servos[s].reg(name) for s in group),
+                        sync,
+                        [s for s in group if s not in sync],
+                    )
+                )
+            plan = tuple(groups)
+            if len(self._plans) >= _MAX_PLANS:
+                self._plans.clear()
+            self._plans[key] = plan
+        return plan
+
     def _read_once(self, name: str, ids: list[int], reasons: dict[int, str]) -> dict[int, int | None]:
         """One try at reading ``name`` from ``ids``: sync read per group where possible, else per
         servo. Returns {id: raw or None}; fills ``reasons`` for the failed ones."""
         out: dict[int, int | None] = {}
-        for group in self._groups(name, ids).values():
-            reg = self.servos[group[0]].reg(name)
-            sync = [s for s in group if self.has_sync_read and self.servos[s].sync_read]
-            single = [s for s in group if s not in sync]
-            if sync:
+        for g in self._plan(name, ids):
+            if g.sync:
                 self.stats.packets_sent += 1
-                out.update(self._call(self._sync_read, reg, sync))
-            for sid in single:
+                out.update(self._call(self._sync_read, g.reg, g.sync))
+            for sid in g.single:
                 self.stats.packets_sent += 1
-                out[sid] = self._call(self._read, sid, reg)
-            decoded = self._absorb_statuses()
-            for sid in group:
-                dec = decoded.get(sid)
-                if dec is not None and dec.errors:
+                out[sid] = self._call(self._read, sid, g.reg)
+            for sid, dec in self._absorb_statuses().items():
+                if dec.errors and sid in g.regs_by_id:
                     out[sid] = None
                     self._failure_seen[sid] = "servo refused the read: " + ", ".join(dec.errors)
+        failure_seen = self._failure_seen
         for sid in ids:
             if out.get(sid) is None:
                 out[sid] = None
-                reasons[sid] = self._failure_seen.get(sid, "no reply")
-        self._failure_seen.clear()
+                reasons[sid] = failure_seen.get(sid, "no reply")
+        failure_seen.clear()
         return out
 
     def _sync_write_named(self, name: str, values: Mapping[int, int]) -> None:
         """Encode and send {id: value} of item ``name``: one sync-write packet per register group."""
         with self._lock:
-            for group in self._groups(name, values).values():
-                reg = self.servos[group[0]].reg(name)
-                raw = {sid: encode_value(self.servos[sid].reg(name), values[sid]) for sid in group}
+            for g in self._plan(name, values):
+                raw = {sid: encode_value(reg, values[sid]) for sid, reg in g.regs_by_id.items()}
                 self.stats.packets_sent += 1
-                self._call(self._sync_write, reg, raw)
+                self._call(self._sync_write, g.reg, raw)
 
     def _write_each(self, name: str, values: Mapping[int, int]) -> dict[int, str]:
         """Acknowledged single writes with retries; returns {id: why} for those that failed."""
