@@ -80,6 +80,7 @@ class Dynamixel2Bus(DynamixelBus):
     id_range = range(0, 253)  # 0..252 (0xFC); 0xFD is never used, 0xFE is broadcast
     has_sync_read = True
     _ID_AT, _ERROR_AT, _DATA_AT = 4, 8, 9
+    _SYNC_READ_ARGS = (False,)  # fast_option off: a plain SYNC_READ, as GroupSyncRead.txPacket sends
 
     def _new_packet_handler(self):
         return _Protocol2Handler()

@@ -36,6 +36,7 @@ class SerialSdkBus(Bus):
     _ID_AT: ClassVar[int]
     _ERROR_AT: ClassVar[int]
     _DATA_AT: ClassVar[int]
+    _SYNC_READ_ARGS: ClassVar[tuple] = ()  # extra arguments of the SDK's syncReadTx
     _port_classes: ClassVar[dict[str, type]] = {}
 
     def __init__(self, *args, **kw):
@@ -142,20 +143,31 @@ class SerialSdkBus(Bus):
 
     # ---------------------------------------------------------------- hooks
     def _sync_write(self, reg: Register, raw: Mapping[int, int]) -> None:
+        # The packet the SDK's GroupSyncWrite would send (ID, data bytes per servo), built directly.
         sdk = self._sdk()
-        group = sdk.GroupSyncWrite(self._port, self._ph, reg.address, reg.size)
-        for sid, value in raw.items():
-            group.addParam(sid, self._encode(sid, reg, value))
-        result = group.txPacket()
+        if raw:
+            param: list[int] = []
+            servos, size = self.servos, reg.size
+            for sid, value in raw.items():
+                model = servos.get(sid)
+                param.append(sid)
+                param.extend(value.to_bytes(size, model.byte_order if model else self.byte_order))
+            result = self._ph.syncWriteTxOnly(self._port, reg.address, size, param, len(param))
+        else:
+            result = sdk.COMM_NOT_AVAILABLE
         if result != sdk.COMM_SUCCESS:
             raise BusError(f"sync write to servos {sorted(raw)} on {self.port} failed: {self._why(result)}")
 
     def _sync_read(self, reg: Register, ids: list[int]) -> dict[int, int | None]:
+        # The request the SDK's GroupSyncRead would send (the IDs), built directly.
         sdk = self._sdk()
-        group = sdk.GroupSyncRead(self._port, self._ph, reg.address, reg.size)
-        for sid in ids:
-            group.addParam(sid)
-        return self._collect(group.txPacket(), reg, ids)
+        if ids and self.has_sync_read:
+            sent = self._ph.syncReadTx(
+                self._port, reg.address, reg.size, list(ids), len(ids), *self._SYNC_READ_ARGS
+            )
+        else:
+            sent = sdk.COMM_NOT_AVAILABLE  # as GroupSyncRead answers on Protocol 1.0
+        return self._collect(sent, reg, ids)
 
     def _read(self, servo_id: int, reg: Register) -> int | None:
         # readTx + our collector rather than readTxRx: the SDK's readTxRx would take a late status of
@@ -182,13 +194,19 @@ class SerialSdkBus(Bus):
             data_length=self._data_length,
         )
         out: dict[int, int | None] = {}
+        servos, size, status_seen = self.servos, reg.size, self._status_seen
         for sid in ids:
             if sid in got:
                 error, data = got[sid]
-                self._record_status(sid, error)
-                out[sid] = self._decode(sid, data) if len(data) == reg.size else None
-                if out[sid] is None:
+                status_seen[sid] = error  # _record_status
+                model = servos.get(sid)
+                if len(data) != size:
+                    out[sid] = None
                     self._record_failure(sid, "reply carried no data")
+                elif model is not None:
+                    out[sid] = int.from_bytes(data, model.byte_order)
+                else:
+                    out[sid] = self._decode(sid, data)
             else:
                 out[sid] = None
                 self._record_failure(sid, missing[sid])
