@@ -69,7 +69,6 @@ class SimulationSource(TargetSource):
         s = self.state
         return Target(float(s.t[0]), PHASES[int(s.phase[0])], np.array(s.q[0], dtype=float))
 
-
     def metrics(self):
         """The simulation's evaluation (``sim.metrics.Metrics``) of the steps run so far."""
         return self._metrics.finish(self.model, self.state)[0]
