@@ -85,7 +85,17 @@ class UrlPort:
 
     def clearPort(self):  # noqa: N802 - called before every transmit: drop stale input
         self._rx = b""
-        self._flush_input()
+        if self._waiting():  # with nothing waiting the flush would do nothing (and costs ~10-40 µs)
+            self._flush_input()
+
+    def _waiting(self) -> int:
+        try:
+            return self.ser.in_waiting
+        except OSError:
+            raise
+        except Exception as err:  # termios.error / SerialException on a vanished tty
+            code = err.args[0] if err.args and isinstance(err.args[0], int) else errno.EIO
+            raise OSError(code, os.strerror(code)) from err
 
     def _flush_input(self) -> None:
         try:
