@@ -231,24 +231,29 @@ class Hand:
         buses = {n: replace(b, protocol="mock") for n, b in self.buses.items()}
         return replace(self, buses=MappingProxyType(buses))
 
+    def bus_name(self, bus: str | None = None) -> str:
+        """``bus`` if the hand has it; with None, the hand's only bus. HandFileError otherwise."""
+        if bus is None:
+            if len(self.buses) != 1:
+                raise HandFileError(
+                    f"the hand has {len(self.buses)} buses ({', '.join(self.buses)}); name one",
+                    where=self.path,
+                    key="buses",
+                )
+            return next(iter(self.buses))
+        if bus not in self.buses:
+            raise HandFileError(
+                f"no bus {bus!r}; buses: {', '.join(self.buses)}", where=self.path, key="buses"
+            )
+        return bus
+
     def with_port(self, port: str | None = None, baud: int | None = None, bus: str | None = None) -> Hand:
         """The same hand with one bus's port and/or baud replaced (``drive --port --baud``).
 
         ``bus`` may be omitted when the hand has one bus. Raises HandFileError for an unknown bus, an
         empty port or a baud the bus's protocol cannot use.
         """
-        if bus is None:
-            if len(self.buses) != 1:
-                raise HandFileError(
-                    f"the hand has {len(self.buses)} buses ({', '.join(self.buses)}); name one to override",
-                    where=self.path,
-                    key="buses",
-                )
-            bus = next(iter(self.buses))
-        if bus not in self.buses:
-            raise HandFileError(
-                f"no bus {bus!r}; buses: {', '.join(self.buses)}", where=self.path, key="buses"
-            )
+        bus = self.bus_name(bus)
         spec = self.buses[bus]
         if port is not None:
             if not isinstance(port, str) or not port.strip():

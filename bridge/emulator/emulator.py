@@ -166,16 +166,7 @@ class Emulator:
         given. Other keyword arguments go to the constructor."""
         from .hand import bus_protocol, specs_for_bus
 
-        if bus is None:
-            if len(hand.buses) != 1:
-                raise EmulatorConfigError(
-                    f"the hand has {len(hand.buses)} buses ({', '.join(hand.buses)}); name one",
-                    where=hand.path,
-                    key="buses",
-                )
-            bus = next(iter(hand.buses))
-        if bus not in hand.buses:
-            raise EmulatorConfigError(f"no bus {bus!r}; buses: {', '.join(hand.buses)}", where=hand.path)
+        bus = hand.bus_name(bus)  # HandFileError for an unknown or ambiguous bus
         kwargs.setdefault("baud", hand.buses[bus].baud)
         return cls(specs_for_bus(hand, bus), bus_protocol(hand, bus), **kwargs)
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 from scservo_sdk import COMM_SUCCESS, PacketHandler
 
-from bridge.emulator import Emulator, EmulatorConfigError
+from bridge.emulator import Emulator
+from bridge.errors import HandFileError
 from bridge.handfile import load_hand
 
 
@@ -39,5 +40,6 @@ def test_from_hand_answers_over_the_sdk(scs_port):
 
 
 def test_from_hand_unknown_bus():
-    with pytest.raises(EmulatorConfigError, match="no bus 'nope'"):
+    # the hand file's own check: the same error (and message) as `drive --bus nope`
+    with pytest.raises(HandFileError, match="no bus 'nope'"):
         Emulator.from_hand(load_hand("sim25"), "nope")
