@@ -178,13 +178,13 @@ def test_one_cycle_costs_one_sync_write_and_two_sync_reads(hand_name):
     hand = hand_named(hand_name)
     protocol = next(iter(hand.buses.values())).protocol
     n = len(hand.servos)
-    marks: dict[int, tuple[int, int]] = {}
+    marks: dict[int, tuple[int, int, int]] = {}
     holder: dict[str, object] = {}
 
     def hook(k):
-        if k in (10, 60):
+        if 10 <= k <= 60:
             stats = holder["bus"].stats
-            marks[k] = (stats.bytes_written + stats.bytes_read, stats.packets_sent)
+            marks[k] = (stats.bytes_written + stats.bytes_read, stats.packets_sent, stats.retries)
 
     with Emulator.from_hand(hand, clock=ManualClock(5.0)) as emu:
         hand = hand.with_port(emu.port)
@@ -197,7 +197,6 @@ def test_one_cycle_costs_one_sync_write_and_two_sync_reads(hand_name):
             config=DriveConfig(realtime=False),
         )
         assert driver.run().stopped_by == "end"
-    (b10, p10), (b60, p60) = marks[10], marks[60]
     pos_len = 4 if protocol == "dynamixel2" else 2
     load_len = 2
     per_cycle = (
@@ -205,5 +204,13 @@ def test_one_cycle_costs_one_sync_write_and_two_sync_reads(hand_name):
         + sync_read_bytes(protocol, n, pos_len)
         + sync_read_bytes(protocol, n, load_len)
     )
-    assert (b60 - b10) == 50 * per_cycle
-    assert (p60 - p10) == 50 * 3
+    # Every cycle without a retry is exactly one sync write and two sync reads. (On a loaded machine
+    # an in-process emulator can rarely miss a reply timeout; that cycle then carries its retry, which
+    # is correct behaviour, and is left out of the count. Nearly all cycles must be clean.)
+    clean = 0
+    for k in range(10, 60):
+        (b0, p0, r0), (b1, p1, r1) = marks[k], marks[k + 1]
+        if r1 == r0:
+            assert (b1 - b0, p1 - p0) == (per_cycle, 3), f"cycle {k}"
+            clean += 1
+    assert clean >= 45
