@@ -60,3 +60,35 @@ class BadPacket:
 
 class PacketError(BridgeError, ValueError):
     """A byte string is not a valid packet of the protocol (wrong header, length or CRC)."""
+
+
+class StreamBuffer:
+    """What every stream parser keeps: the bytes not yet parsed and two counters.
+
+    ``skipped``: garbage bytes dropped while searching for a header; ``bad``: packets that failed a
+    check. Subclasses implement ``feed(data) -> list`` for their framing. ``kind`` picks what a
+    parser returns (instructions, as the emulator reads them, or statuses, as a client does).
+    """
+
+    def __init__(self, kind: str = "instruction", max_length: int = 0):
+        if kind not in ("instruction", "status"):
+            raise ValueError(f"kind must be 'instruction' or 'status', not {kind!r}")
+        self.kind = kind
+        self.max_length = max_length
+        self.skipped = 0
+        self.bad = 0
+        self._buf = bytearray()
+
+    @property
+    def pending(self) -> int:
+        """Bytes held back waiting for the rest of a packet."""
+        return len(self._buf)
+
+    def clear(self) -> None:
+        """Forget a partial packet (e.g. after a silence on the line)."""
+        self.skipped += len(self._buf)
+        self._buf.clear()
+
+    def _drop(self, n: int) -> None:
+        del self._buf[:n]
+        self.skipped += n

@@ -19,7 +19,7 @@ from collections.abc import Iterable
 from typing import Literal
 
 from .crc import checksum
-from .packets import BadPacket, Instruction, PacketError, Status
+from .packets import BadPacket, Instruction, PacketError, Status, StreamBuffer
 
 HEADER = b"\xff\xff"
 MAX_ID = 0xFD  # the SDKs reject a status ID above this; 0xFE is broadcast
@@ -58,7 +58,7 @@ def instruction_size(packet: Instruction) -> int:
     return 6 + len(packet.params)
 
 
-class StreamParser:
+class StreamParser(StreamBuffer):
     """Finds packets in a byte stream: header search, resync on garbage, length and checksum checks.
 
     The framing does not tell instructions from statuses, so ``kind`` only picks what is returned
@@ -67,25 +67,7 @@ class StreamParser:
     """
 
     def __init__(self, kind: Kind = "instruction", max_length: int = MAX_LENGTH):
-        if kind not in ("instruction", "status"):
-            raise ValueError(f"kind must be 'instruction' or 'status', not {kind!r}")
-        self.kind = kind
-        self.max_length = max_length
-        self.skipped = 0
-        self.bad = 0
-        self._buf = bytearray()
-
-    @property
-    def pending(self) -> int:
-        return len(self._buf)
-
-    def clear(self) -> None:
-        self.skipped += len(self._buf)
-        self._buf.clear()
-
-    def _drop(self, n: int) -> None:
-        del self._buf[:n]
-        self.skipped += n
+        super().__init__(kind, max_length)
 
     def feed(self, data: bytes | bytearray) -> list[Instruction | Status | BadPacket]:
         """Add bytes; return every complete packet they finish, in order."""

@@ -17,7 +17,7 @@ from collections.abc import Iterable, Sequence
 from typing import Literal
 
 from .crc import crc16
-from .packets import BadPacket, Inst, Instruction, PacketError, Status
+from .packets import BadPacket, Inst, Instruction, PacketError, Status, StreamBuffer
 
 HEADER = b"\xff\xff\xfd\x00"
 MAX_ID = 0xFC  # highest device ID; 0xFE is broadcast
@@ -107,7 +107,7 @@ def _find_header(buf: bytearray, start: int = 0) -> int:
     return i
 
 
-class StreamParser:
+class StreamParser(StreamBuffer):
     """Finds packets in a byte stream: header search, resync on garbage, length and CRC checks.
 
     ``kind="instruction"`` yields :class:`Instruction` (params unstuffed) and skips status packets;
@@ -117,27 +117,7 @@ class StreamParser:
     """
 
     def __init__(self, kind: Kind = "instruction", max_length: int = MAX_LENGTH):
-        if kind not in ("instruction", "status"):
-            raise ValueError(f"kind must be 'instruction' or 'status', not {kind!r}")
-        self.kind = kind
-        self.max_length = max_length
-        self.skipped = 0
-        self.bad = 0
-        self._buf = bytearray()
-
-    @property
-    def pending(self) -> int:
-        """Bytes held back waiting for the rest of a packet."""
-        return len(self._buf)
-
-    def clear(self) -> None:
-        """Forget a partial packet (e.g. after a silence on the line)."""
-        self.skipped += len(self._buf)
-        self._buf.clear()
-
-    def _drop(self, n: int) -> None:
-        del self._buf[:n]
-        self.skipped += n
+        super().__init__(kind, max_length)
 
     def feed(self, data: bytes | bytearray) -> list[Instruction | Status | BadPacket]:
         """Add bytes; return every complete packet they finish, in order."""
