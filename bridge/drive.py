@@ -36,7 +36,7 @@ from sim.names import JOINT_INDEX
 
 from .buses.base import Bus, Reading
 from .drivelog import CycleRecord, DriveLogWriter
-from .errors import BridgeError, BusError, PortError, SafetyError
+from .errors import BridgeError, BusError, PortError
 from .guard import StopRequested, TorqueGuard
 from .handfile import Hand
 from .jointmap import JointMap
@@ -138,10 +138,13 @@ class Driver:
             bus.write_goals({sid: goals[sid] for sid in self._ids_on[name]})
         self._goals = dict(goals)
 
-    def _read(self, phase: str = "") -> tuple[dict[int, Reading], dict[int, Reading]]:
+    def _read(
+        self, phase: str = "", *, with_loads: bool = True
+    ) -> tuple[dict[int, Reading], dict[int, Reading]]:
+        """Present positions of every servo, and the loads ``DriveConfig.read_loads`` asks for."""
         positions: dict[int, Reading] = {}
         loads: dict[int, Reading] = {}
-        mode = self.config.read_loads
+        mode = self.config.read_loads if with_loads else "never"
         for name, bus in self.buses.items():
             ids = self._ids_on[name]
             positions.update(bus.read_positions(ids))
@@ -253,7 +256,7 @@ class Driver:
                         )
 
     def _present_pose(self) -> dict[int, int]:
-        positions, _ = self._read_positions_only()
+        positions, _ = self._read(with_loads=False)
         missing = [sid for sid, r in positions.items() if not r.ok]
         if missing:
             raise self._fault(f"no present position at start-up ({positions[missing[0]].error})", missing[0])
@@ -261,12 +264,6 @@ class Driver:
         for sid in positions:  # the stale clock starts here: a servo silent from the first cycle on stops
             self._last_fresh[sid] = now
         return {sid: int(r.value) for sid, r in positions.items()}  # type: ignore[arg-type]
-
-    def _read_positions_only(self) -> tuple[dict[int, Reading], dict[int, Reading]]:
-        positions: dict[int, Reading] = {}
-        for name, bus in self.buses.items():
-            positions.update(bus.read_positions(self._ids_on[name]))
-        return positions, {}
 
     def _wait(self, k: int) -> float:
         """Sleep until cycle k's slot; returns how late (ms) the cycle starts."""
@@ -405,4 +402,4 @@ def bus_for(hand: Hand, name: str, *, retries: int = 2, **kw) -> Bus:
     return create_bus(spec.protocol, spec.port, spec.baud, servos, retries=retries, safe_ranges=safe, **kw)
 
 
-__all__ = ["DriveConfig", "DriveFaultError", "DriveResult", "Driver", "SafetyError", "bus_for"]
+__all__ = ["DriveConfig", "DriveFaultError", "DriveResult", "Driver", "bus_for"]

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.names import JOINTS, PHASES
+from sim.names import PHASES
 
 from .drivelog import Targets
 
@@ -106,15 +106,3 @@ class ReplaySource(TargetSource):
             qi = q[i - 1] + w * (q[i] - q[i - 1])
             phase = self.targets.phases[i - 1]
         return Target(tau, phase or "replay", np.array(qi, dtype=float))
-
-
-def hold_source(q: np.ndarray, cycles: int, dt: float) -> TargetSource:
-    """A source that commands one pose for ``cycles`` cycles (tests, torque checks)."""
-    targets = Targets(
-        path="<hold>",
-        t=np.array([0.0, cycles * dt]),
-        q=np.vstack([q, q]),  # type: ignore[arg-type]
-        phases=["hold", "hold"],
-        joints_present=list(JOINTS),
-    )
-    return ReplaySource(targets, dt)
