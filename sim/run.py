@@ -21,7 +21,7 @@ from .metrics import Metrics, MetricsAccumulator
 from .model import Model, build_model
 from .scenario import Scenario
 from .state import State, initial_state
-from .step import step
+from .backend import step_function
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,8 +59,13 @@ def simulate(
     *,
     on_step: Callable[[Model, State], None] | None = None,
     record: bool = False,
+    backend: str | None = None,
 ) -> RunResult:
-    """Build the batch, run every scenario for its duration, return the final state and metrics."""
+    """Build the batch, run every scenario for its duration, return the final state and metrics.
+
+    ``backend``: ``auto``, ``compiled`` or ``numpy`` (see ``sim.backend``; default: the
+    ``GRASPBRIDGE_SIM_BACKEND`` environment variable, else auto)."""
+    step = step_function(backend)
     model = build_model(scenarios)
     state = initial = initial_state(model)
     acc = MetricsAccumulator(model, state)

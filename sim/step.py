@@ -19,7 +19,11 @@ Order (the paper's Algorithm 1, with Algorithms 2–5 in their places):
    (the paper's point that they need no recomputation during the palm's dynamic motion).
 6. **Contacts** of the new positions (gaps and contact flags) are stored in the new state.
 
-Performance. Phase-specific work (aiming, finger contact, forward kinematics, the object's contact
+Two implementations. :func:`step_numpy` below is the reference, vectorised over the batch;
+``sim.kernel`` is its compiled twin (the same formulas per scenario, numba), which ``step`` runs by
+default (``sim.backend``). Tests check that the two agree step by step.
+
+Performance of the reference. Phase-specific work (aiming, finger contact, forward kinematics, the object's contact
 cancellation) runs only on the scenarios that need it: the whole batch when all of them do (always
 for B = 1), else the subset, gathered and scattered back. Phases are counted once per step
 (``np.bincount``), so the guards are plain Python ints, never a branch on one scenario's value. When
@@ -56,7 +60,17 @@ def _subset(count: int, batch: int, mask: np.ndarray) -> np.ndarray | None:
 
 
 def step(model: Model, state: State) -> State:
-    """Advance every scenario of the batch by its dt. Pure: ``state`` is not modified."""
+    """Advance every scenario of the batch by its dt. Pure: ``state`` is not modified.
+
+    Runs the implementation :func:`sim.backend.step_function` chooses: the compiled twin in
+    :mod:`sim.kernel` (the default) or :func:`step_numpy`, the reference below."""
+    from .backend import step_function
+
+    return step_function()(model, state)
+
+
+def step_numpy(model: Model, state: State) -> State:
+    """The reference step, vectorised over the batch in numpy. Pure: ``state`` is not modified."""
     batch, dt = model.batch, model.dt
     pos = state.pos.transpose(2, 0, 1)  # (3, B, 16)
     vel = state.vel.transpose(2, 0, 1)
