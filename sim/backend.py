@@ -28,7 +28,9 @@ def resolve(name: str | None = None) -> str:
 
     chosen = name if name is not None else os.environ.get(ENV, "auto") or "auto"
     if chosen not in NAMES:
-        raise ConfigError(f"unknown simulation backend {chosen!r}; expected one of {', '.join(NAMES)}", key=ENV)
+        raise ConfigError(
+            f"unknown simulation backend {chosen!r}; expected one of {', '.join(NAMES)}", key=ENV
+        )
     if chosen == "auto":
         return "compiled" if kernel.available() else "numpy"
     if chosen == "compiled" and not kernel.available():

@@ -27,8 +27,21 @@ import weakref
 import numpy as np
 
 from .kinematics import FINGER_Q0
-from .model import FINGER_ROWS, LF_ABD, LF_BASE, LF_COS, LF_DELTA, LF_ELL, LF_FRAME, LF_LENGTH
-from .model import LF_REACH2, LF_SIN, LF_TOUCH2, LF_UPPER, Model
+from .model import (
+    FINGER_ROWS,
+    LF_ABD,
+    LF_BASE,
+    LF_COS,
+    LF_DELTA,
+    LF_ELL,
+    LF_FRAME,
+    LF_LENGTH,
+    LF_REACH2,
+    LF_SIN,
+    LF_TOUCH2,
+    LF_UPPER,
+    Model,
+)
 from .names import OBJECT_INDEX
 from .state import APPROACH, CARRY, CLOSE, LIFT, RELEASE, State, assemble
 
@@ -150,7 +163,9 @@ def _packed(model: Model) -> _Packed:
 def step(model: Model, state: State) -> State:
     """Advance every scenario by its dt (the compiled twin of ``sim.step.step_numpy``). Pure."""
     if numba is None:
-        raise RuntimeError("the compiled step needs numba (pip install numba), or GRASPBRIDGE_SIM_BACKEND=numpy")
+        raise RuntimeError(
+            "the compiled step needs numba (pip install numba), or GRASPBRIDGE_SIM_BACKEND=numpy"
+        )
     p = _packed(model)
     f64 = np.float64
     out = _step_batch(
@@ -470,7 +485,25 @@ def _local_components(fin, base_rot, fq, b, local_out, col_b):
 
 
 def _step_batch(
-    par, reach, eps, fin, base_rot, rest, t, phase, pos, vel, col, gap, q, rot, local, inst, ground_on, lift_start, target
+    par,
+    reach,
+    eps,
+    fin,
+    base_rot,
+    rest,
+    t,
+    phase,
+    pos,
+    vel,
+    col,
+    gap,
+    q,
+    rot,
+    local,
+    inst,
+    ground_on,
+    lift_start,
+    target,
 ):
     """One step of every scenario: the new State's arrays (see sim.step.step_numpy, sections 1–6)."""
     nb = t.shape[0]
@@ -645,7 +678,9 @@ def _step_batch(
                     n2 = obj[2] - pos[2, b, i]
                     length = max(_norm3(n0, n1, n2), 1e-12)
                     n0, n1, n2 = n0 / length, n1 / length, n2 / length
-                    gap_next = gap[b, i] + ((vo[0] - vp[0]) * n0 + (vo[1] - vp[1]) * n1 + (vo[2] - vp[2]) * n2) * dt
+                    gap_next = (
+                        gap[b, i] + ((vo[0] - vp[0]) * n0 + (vo[1] - vp[1]) * n1 + (vo[2] - vp[2]) * n2) * dt
+                    )
                     rel = u0 * n0 + u1 * n1 + u2 * n2
                     into = min(rel + max(gap_next, 0.0) / dt, 0.0)
                     s0 += into * n0

@@ -17,11 +17,11 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .backend import step_function
 from .metrics import Metrics, MetricsAccumulator
 from .model import Model, build_model
 from .scenario import Scenario
 from .state import State, initial_state
-from .backend import step_function
 
 
 @dataclass(frozen=True, eq=False)

@@ -23,9 +23,9 @@ Two implementations. :func:`step_numpy` below is the reference, vectorised over 
 ``sim.kernel`` is its compiled twin (the same formulas per scenario, numba), which ``step`` runs by
 default (``sim.backend``). Tests check that the two agree step by step.
 
-Performance of the reference. Phase-specific work (aiming, finger contact, forward kinematics, the object's contact
-cancellation) runs only on the scenarios that need it: the whole batch when all of them do (always
-for B = 1), else the subset, gathered and scattered back. Phases are counted once per step
+Performance of the reference. Phase-specific work (aiming, finger contact, forward kinematics, the
+object's contact cancellation) runs only on the scenarios that need it: the whole batch when all of
+them do (always for B = 1), else the subset, gathered and scattered back. Phases are counted once per step
 (``np.bincount``), so the guards are plain Python ints, never a branch on one scenario's value. When
 a scenario's palm neither turned nor flexed a finger in this step, its phalanges are translated with
 the palm instead of recomputing Algorithm 2. Vectors are component-first ``(3, B[, N])`` arrays.
