@@ -44,16 +44,16 @@ class SimulationSource(TargetSource):
     """
 
     def __init__(self, scenario):
+        from sim.backend import step_function
         from sim.metrics import MetricsAccumulator
         from sim.model import build_model
         from sim.state import initial_state
-        from sim.step import step
 
         self.scenario = scenario
         self.model = build_model([scenario])
         self.state = initial_state(self.model)
         self._metrics = MetricsAccumulator(self.model, self.state)
-        self._step = step
+        self._step = step_function()  # chosen once (GRASPBRIDGE_SIM_BACKEND), not every cycle
         self.dt = float(scenario.dt)
         self.total = int(scenario.steps)
         self.description = f"simulation of scenario {scenario.name}"

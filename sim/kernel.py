@@ -81,6 +81,18 @@ def available() -> bool:
     return numba is not None
 
 
+def needs_compile() -> bool:
+    """True when this process's first compiled step will compile the kernel: numba's cache (in
+    ``sim/__pycache__``, or its user-wide cache where that is not writable) has no entry for this
+    source. A caller can say so before the pause (about 10 s on one core)."""
+    if numba is None or _step_batch.signatures:
+        return False
+    try:  # numba's own index: empty when missing or written for another version of this file
+        return not _step_batch._cache._cache_file._load_index()
+    except Exception:  # pragma: no cover - numba internals changed; then just don't announce
+        return False
+
+
 def _slot_particle(f: int, level: int) -> int:
     """Hand particle index of finger ``f``'s phalanx at ``level`` (names.HAND_PARTICLES order)."""
     return 1 + level if f == 0 else 3 + (f - 1) * 3 + level

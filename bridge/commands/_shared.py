@@ -10,6 +10,19 @@ from typing import Any
 from sim.errors import ConfigError
 
 
+def prepare_simulation() -> None:
+    """Before a command simulates: check ``GRASPBRIDGE_SIM_BACKEND`` (a bad value is an input error,
+    raised before anything moves) and, when this is the first run on the machine, say on stderr that
+    the simulation kernel is being compiled (about 10 s, once; numba caches it)."""
+    from sim import backend, kernel
+
+    if backend.resolve() == "compiled" and kernel.needs_compile():
+        print(
+            "graspbridge: compiling the simulation kernel (first run on this machine, about 10 s)",
+            file=sys.stderr,
+        )
+
+
 def add_hand(p: argparse.ArgumentParser, *, required: bool, default: str | None = None) -> None:
     p.add_argument(
         "--hand",

@@ -24,6 +24,7 @@ def run(args: argparse.Namespace) -> int:
 
     hand = _shared.load_hand_with_port(args)
     scenario = load_scenario(args.scenario, args.overrides)
+    _shared.prepare_simulation()
     source = SimulationSource(scenario)
     return drive_source(args, hand, source, scenario=scenario, kind="drive")
 

@@ -41,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
 
     hand = load_hand(args.hand).with_mock_buses()
     scenario = load_scenario(args.scenario, args.overrides)
+    _shared.prepare_simulation()
     source = SimulationSource(scenario)
     obstacle = SimObstacle(JointMap(hand), source, margin=args.contact_margin)
     if args.realtime:

@@ -29,6 +29,7 @@ def run(args: argparse.Namespace) -> int:
     from sim.trajectory import TrajectoryLog
 
     scenario = load_scenario(args.scenario, args.overrides)
+    _shared.prepare_simulation()
     log = TrajectoryLog(args.log, scenario) if args.log else None
     try:
         result = simulate([scenario], on_step=log)

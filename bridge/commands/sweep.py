@@ -101,6 +101,7 @@ def run(args: argparse.Namespace) -> int:
         done[0] += 1
         progress.update(done[0], steps, "")
 
+    _shared.prepare_simulation()
     keep_freed_memory()  # a big batch allocates large arrays every step: reuse them (process-wide)
     result = simulate([sc for _, sc in scenarios], on_step=on_step if progress.enabled else None)
     progress.done()

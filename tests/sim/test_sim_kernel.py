@@ -214,3 +214,24 @@ def test_palm_turning_agrees_on_random_frames_and_targets():
         assert changed == (euler_ref[b] != euler[b]).any(), b
     np.testing.assert_allclose(euler_p, euler_ref, rtol=0, atol=1e-12)
     np.testing.assert_allclose(rot_p, rot_p_ref, rtol=0, atol=1e-12)
+
+
+def test_needs_compile_reads_numbas_cache_index(tmp_path):
+    """A fresh process with an empty numba cache would compile; with this checkout's cache (written
+    by the runs above) it loads; once compiled in a process it never compiles again."""
+    import os
+    import subprocess
+    import sys
+
+    model = build_model(load_scenario("default"))
+    kernel.step(model, initial_state(model))
+    assert not kernel.needs_compile()
+    probe = [sys.executable, "-c", "from sim import kernel; print(kernel.needs_compile())"]
+
+    def ask(**env) -> str:
+        out = subprocess.run(probe, env={**os.environ, **env}, capture_output=True, text=True, check=True)
+        return out.stdout.strip()
+
+    assert ask(NUMBA_CACHE_DIR=str(tmp_path)) == "True"
+    if os.access(kernel.__file__, os.W_OK):  # the cache lives beside the source when it can
+        assert ask() == "False"
