@@ -179,8 +179,21 @@ def step(model: Model, state: State) -> State:
             "the compiled step needs numba (pip install numba), or GRASPBRIDGE_SIM_BACKEND=numpy"
         )
     p = _packed(model)
-    f64 = np.float64
-    out = _step_batch(
+    f64, nb = np.float64, model.batch
+    # The new state's arrays, allocated here and filled by the kernel: a compiled function that
+    # returned them would box each one through a Python callback, where a signal handler that raises
+    # (bridge.guard's StopRequested) would surface as a SystemError instead of its own exception.
+    t, lift_start = np.empty((2, nb))
+    phase = np.empty(nb, dtype=np.int8)
+    pos, vel, force, stored = np.empty((4, 3, nb, N_HAND + 1))
+    collided = np.empty((nb, N_HAND + 1), dtype=np.bool_)
+    inst, ground_on = np.empty((2, nb), dtype=np.bool_)
+    gap = np.empty((nb, N_HAND))
+    q = np.empty((nb, state.q.shape[1]))
+    rot = np.empty((3, 3, nb))
+    local = np.empty((3, nb, N_HAND))
+    target = np.empty((nb, 3))
+    _step_batch(
         p.par,
         p.reach,
         p.eps,
@@ -200,8 +213,22 @@ def step(model: Model, state: State) -> State:
         np.ascontiguousarray(state.ground_on, dtype=np.bool_),
         np.ascontiguousarray(state.lift_start, dtype=f64),
         np.ascontiguousarray(state.arm_target, dtype=f64),
+        t,
+        phase,
+        pos,
+        vel,
+        force,
+        stored,
+        collided,
+        gap,
+        q,
+        rot,
+        local,
+        inst,
+        ground_on,
+        lift_start,
+        target,
     )
-    t, phase, pos, vel, force, stored, collided, gap, q, rot, local, inst, ground_on, lift_start, target = out
     return assemble(
         t=t,
         phase=phase,
@@ -365,26 +392,32 @@ def _finger_frame(fin, base_rot, fq, b, f, frame):
             frame[2, i] = base_rot[b, i, 2, f]
 
 
-def _place_finger(fin, b, f, frame, c, s, local_out, col_b):
-    """Planar chain -> palm-frame particles of finger f (sim.fingers._planar + the sum in close_fingers)."""
-    ja0 = fin[b, LF_LENGTH0, f] * c[0]
-    jb0 = fin[b, LF_LENGTH0, f] * s[0]
-    ja1 = ja0 + fin[b, LF_LENGTH0 + 1, f] * c[1]
-    jb1 = jb0 + fin[b, LF_LENGTH0 + 1, f] * s[1]
+def _planar_chain(fin, b, f, c, s, ja, jb, pa, pb):
+    """sim.fingers._planar for finger f: joint k (the start of bone k; joint 0 is the knuckle, the
+    plane's origin) at (ja[k], jb[k]) and particle k at (pa[k], pb[k]), from the bone directions
+    (c[k], s[k]) = (cos Φk, sin Φk)."""
+    ja[0], jb[0] = 0.0, 0.0
+    ja[1] = fin[b, LF_LENGTH0, f] * c[0]
+    jb[1] = fin[b, LF_LENGTH0, f] * s[0]
+    ja[2] = ja[1] + fin[b, LF_LENGTH0 + 1, f] * c[1]
+    jb[2] = jb[1] + fin[b, LF_LENGTH0 + 1, f] * s[1]
+    for k in range(3):
+        pa[k] = fin[b, LF_ELL0 + k, f] * c[k]
+        pb[k] = fin[b, LF_ELL0 + k, f] * s[k]
+        if k:
+            pa[k] += ja[k]
+            pb[k] += jb[k]
+
+
+def _place_finger(fin, b, f, frame, c, s, plane, local_out, col_b):
+    """Finger f's particles in the palm frame, knuckle + a·y + b·z (the sum in close_fingers)."""
+    ja, jb, pa, pb = plane[0], plane[1], plane[2], plane[3]
+    _planar_chain(fin, b, f, c, s, ja, jb, pa, pb)
     for k in range(3):
         p = SLOT_PARTICLE[f, k]
-        if p < 0:
-            continue
-        pa = fin[b, LF_ELL0 + k, f] * c[k]
-        pb = fin[b, LF_ELL0 + k, f] * s[k]
-        if k == 1:
-            pa += ja0
-            pb += jb0
-        elif k == 2:
-            pa += ja1
-            pb += jb1
-        for i in range(3):
-            local_out[i, col_b, p] = fin[b, LF_BASE0 + i, f] + pa * frame[1, i] + pb * frame[2, i]
+        if p >= 0:
+            for i in range(3):
+                local_out[i, col_b, p] = fin[b, LF_BASE0 + i, f] + pa[k] * frame[1, i] + pb[k] * frame[2, i]
 
 
 def _close_fingers(fin, base_rot, fq, b, done, ol, new_q, local_out, col_b):
@@ -395,6 +428,8 @@ def _close_fingers(fin, base_rot, fq, b, done, ol, new_q, local_out, col_b):
     s = np.empty(3)
     flex = np.empty(3)
     cand = np.empty(3)
+    plane = np.empty((4, 3))
+    ja, jb, pa, pb = plane[0], plane[1], plane[2], plane[3]
     for i in range(3):
         local_out[i, col_b, 0] = 0.0
     for f in range(5):
@@ -419,30 +454,10 @@ def _close_fingers(fin, base_rot, fq, b, done, ol, new_q, local_out, col_b):
             limit = min(delta, max(fin[b, LF_UPPER0 + k, f] - flex[k], 0.0))
             if limit == 0.0:
                 continue
-            # joints 1 and 2 in the plane (joint 0 is the knuckle, the origin)
-            ja0 = fin[b, LF_LENGTH0, f] * c[0]
-            jb0 = fin[b, LF_LENGTH0, f] * s[0]
-            ja1 = ja0 + fin[b, LF_LENGTH0 + 1, f] * c[1]
-            jb1 = jb0 + fin[b, LF_LENGTH0 + 1, f] * s[1]
-            if k == 0:
-                wa, wb, ka, kb = 0.0 - ao, 0.0 - bo, 0.0, 0.0
-            elif k == 1:
-                wa, wb, ka, kb = ja0 - ao, jb0 - bo, ja0, jb0
-            else:
-                wa, wb, ka, kb = ja1 - ao, jb1 - bo, ja1, jb1
-            for m in range(k, 3):
-                pa = fin[b, LF_ELL0 + m, f] * c[m]
-                pb = fin[b, LF_ELL0 + m, f] * s[m]
-                if m == 1:
-                    pa += ja0
-                    pb += jb0
-                elif m == 2:
-                    pa += ja1
-                    pb += jb1
-                if k:
-                    va, vb = pa - ka, pb - kb
-                else:
-                    va, vb = pa, pb
+            _planar_chain(fin, b, f, c, s, ja, jb, pa, pb)
+            wa, wb = ja[k] - ao, jb[k] - bo  # joint k relative to the object (in-plane)
+            for m in range(k, 3):  # the spheres of its subtree, relative to joint k
+                va, vb = pa[m] - ja[k], pb[m] - jb[k]
                 a_ = (base_d2 + wa * wa + wb * wb) + (va * va + vb * vb)
                 b_ = 2.0 * (wa * va + wb * vb)
                 c_ = 2.0 * (wb * va - wa * vb)
@@ -471,7 +486,7 @@ def _close_fingers(fin, base_rot, fq, b, done, ol, new_q, local_out, col_b):
                 cm, sm = c[m], s[m]
                 c[m] = cm * cs - sm * sn
                 s[m] = sm * cs + cm * sn
-        _place_finger(fin, b, f, frame, c, s, local_out, col_b)
+        _place_finger(fin, b, f, frame, c, s, plane, local_out, col_b)
         for k in range(3):
             j = FLEX_INDEX[f, k]
             if j >= 0:
@@ -483,6 +498,7 @@ def _local_components(fin, base_rot, fq, b, local_out, col_b):
     frame = np.empty((3, 3))
     c = np.empty(3)
     s = np.empty(3)
+    plane = np.empty((4, 3))
     for i in range(3):
         local_out[i, col_b, 0] = 0.0
     for f in range(5):
@@ -493,7 +509,106 @@ def _local_components(fin, base_rot, fq, b, local_out, col_b):
             flex = 0.0 if j < 0 else fq[b, j]
             phi = flex if k == 0 else phi + flex
             c[k], s[k] = math.cos(phi), math.sin(phi)
-        _place_finger(fin, b, f, frame, c, s, local_out, col_b)
+        _place_finger(fin, b, f, frame, c, s, plane, local_out, col_b)
+
+
+def _object_external(par, b, obj, vo, ground_on, coupled, lifting, out):
+    """sim.forces.object_external: gravity, the ground spring (end of step) and friction, into out."""
+    dt = par[b, P_DT]
+    out[0], out[1], out[2] = 0.0, par[b, P_WEIGHT_Y], 0.0
+    depth = par[b, P_RO] - (obj[1] + vo[1] * dt)
+    if ground_on and depth > 0.0:
+        m = par[b, P_MT] if coupled else par[b, P_MO]
+        other = out[1] + (par[b, P_LIFT_FORCE] if coupled and lifting else 0.0)
+        damping = par[b, P_DAMPING]
+        spring = (par[b, P_K] * depth - damping * (vo[1] + other * dt / m)) / (1.0 + damping * dt / m)
+        spring = max(spring, 0.0)
+        out[1] += spring
+        speed = math.sqrt(vo[0] * vo[0] + vo[2] * vo[2])
+        friction = min(par[b, P_FRICTION] * spring, m * speed / dt)
+        friction /= max(speed, 1e-12)
+        out[0] -= friction * vo[0]
+        out[2] -= friction * vo[2]
+
+
+def _approach_force(par, b, reach_palm, rot, palm, vp, obj, vo, out):
+    """sim.forces.approach_force into out."""
+    dt, m_h = par[b, P_DT], par[b, P_MH]
+    for i in range(3):
+        out[i] = (obj[i] + vo[i] * dt) - (palm[i] + vp[i] * dt)  # d, then the force
+    dist = _norm3(out[0], out[1], out[2])
+    top = par[b, P_APPROACH_SPEED]
+    if par[b, P_ROT_PAPER] == 0.0:
+        facing = (rot[0, 2, b] * out[0] + rot[1, 2, b] * out[1] + rot[2, 2, b] * out[2]) / max(dist, 1e-12)
+        top = top * max(facing, 0.0)
+    speed = min(top, 0.5 * max(dist - reach_palm, 0.0) / dt)
+    per = speed / max(dist, 1e-12)
+    for i in range(3):
+        out[i] = m_h * (out[i] * per - vp[i]) / dt
+
+
+def _carry_force(par, b, target, palm, vp, held, f_obj, out):
+    """sim.forces.carry_force toward target (3,) into out."""
+    dt = par[b, P_DT]
+    for i in range(3):
+        out[i] = target[i] - (palm[i] + vp[i] * dt)  # e, then the force
+    dist = _norm3(out[0], out[1], out[2])
+    per = min(par[b, P_CARRY_SPEED], dist / _CARRY_TAU) / max(dist, 1e-12)
+    m = par[b, P_MT] if held else par[b, P_MH]
+    for i in range(3):
+        out[i] = m * (out[i] * per - vp[i]) / dt
+        if held:
+            out[i] -= f_obj[i]
+    cap = min(1.0, par[b, P_LIFT_FORCE] / max(_norm3(out[0], out[1], out[2]), 1e-12))
+    for i in range(3):
+        out[i] *= cap
+
+
+def _transfer(par, b, f_arm, f_obj, vp, vo, first, f_palm, f_obj_t, stored):
+    """sim.forces.transfer (Algorithm 3: massAdjust, and inst's velocity equalisation) for a held object."""
+    dt, m_h, m_o, m_t = par[b, P_DT], par[b, P_MH], par[b, P_MO], par[b, P_MT]
+    for i in range(3):
+        mass_adjust = (m_o * f_arm[i] - m_h * f_obj[i]) / m_t
+        f_palm[i] = f_arm[i] - mass_adjust
+        f_obj_t[i] = f_obj[i] + mass_adjust
+        stored[i] = mass_adjust
+        if first:
+            v_common = (m_h * vp[i] + m_o * vo[i]) / m_t
+            f_palm[i] = f_palm[i] + m_h * (v_common - vp[i]) / dt
+            f_obj_t[i] = f_obj_t[i] + m_o * (v_common - vo[i]) / dt
+
+
+def _may_reach(par, b, vp, vo, gap):
+    """sim.contact.may_reach."""
+    speed = _norm3(vo[0], vo[1], vo[2]) + _norm3(vp[0], vp[1], vp[2]) + par[b, P_SPEED_BOUND]
+    g_min = gap[b, 0]
+    for i in range(1, N_HAND):
+        g_min = min(g_min, gap[b, i])
+    return g_min < speed * (2.0 * par[b, P_DT]) + par[b, P_EPS_MAX]
+
+
+def _cancel_into_hand(par, b, pos, gap, obj, vo, vp, f_palm, f_obj_t, stored):
+    """sim.contact.cancel_into_hand (Algorithm 5 for the object), added to f_obj_t and stored."""
+    dt, m_o = par[b, P_DT], par[b, P_MO]
+    dt_m = dt / m_o
+    u = np.empty(3)  # the object's predicted velocity relative to the palm's next one
+    for i in range(3):
+        u[i] = vo[i] + f_obj_t[i] * dt_m - (vp[i] + f_palm[i] * par[b, P_DT_MH])
+    s0 = s1 = s2 = 0.0
+    for p in range(N_HAND):
+        n0, n1, n2 = obj[0] - pos[0, b, p], obj[1] - pos[1, b, p], obj[2] - pos[2, b, p]
+        length = max(_norm3(n0, n1, n2), 1e-12)
+        n0, n1, n2 = n0 / length, n1 / length, n2 / length
+        closing = (vo[0] - vp[0]) * n0 + (vo[1] - vp[1]) * n1 + (vo[2] - vp[2]) * n2
+        gap_next = gap[b, p] + closing * dt
+        into = min(u[0] * n0 + u[1] * n1 + u[2] * n2 + max(gap_next, 0.0) / dt, 0.0)
+        s0 += into * n0
+        s1 += into * n1
+        s2 += into * n2
+    k = -(m_o / dt)
+    for i, total in enumerate((s0, s1, s2)):
+        f_obj_t[i] += k * total
+        stored[i] += k * total
 
 
 def _step_batch(
@@ -516,44 +631,47 @@ def _step_batch(
     ground_on,
     lift_start,
     target,
+    t_n,
+    phase_n,
+    pos_n,
+    vel_n,
+    force_n,
+    stored_n,
+    col_n,
+    gap_n,
+    q_n,
+    rot_n,
+    local_n,
+    inst_n,
+    ground_n,
+    lift_n,
+    target_n,
 ):
-    """One step of every scenario: the new State's arrays (see sim.step.step_numpy, sections 1–6)."""
+    """One step of every scenario: from the state's arrays (the first row of arguments after the
+    model's) into the new state's (``*_n``, same layouts); see sim.step.step_numpy, sections 1–6."""
     nb = t.shape[0]
     n_q = q.shape[1]
-    t_n = np.empty(nb)
-    phase_n = np.empty(nb, dtype=np.int8)
-    pos_n = np.empty((3, nb, N_HAND + 1))
-    vel_n = np.empty((3, nb, N_HAND + 1))
-    force_n = np.empty((3, nb, N_HAND + 1))
-    stored_n = np.empty((3, nb, N_HAND + 1))
-    col_n = np.empty((nb, N_HAND + 1), dtype=np.bool_)
-    gap_n = np.empty((nb, N_HAND))
-    q_n = np.empty((nb, n_q))
-    rot_n = rot.copy()
-    local_n = local.copy()
-    inst_n = np.empty(nb, dtype=np.bool_)
-    ground_n = np.empty(nb, dtype=np.bool_)
-    lift_n = lift_start.copy()
-    target_n = target.copy()
     done = np.empty((3, 5), dtype=np.bool_)
     euler = np.empty((nb, 3))
     fq = q[:, FINGER_Q0:]
     new_fq = np.empty((nb, n_q - FINGER_Q0))
-    palm = np.empty(3)
-    obj = np.empty(3)
-    vp = np.empty(3)
-    vo = np.empty(3)
-    palm_new = np.empty(3)
-    obj_new = np.empty(3)
-    f_obj = np.empty(3)
-    f_arm = np.empty(3)
-    f_palm = np.empty(3)
-    f_obj_t = np.empty(3)
-    st = np.empty(3)
-    ol = np.empty(3)
-    fwd = np.empty(3)
+    vectors = np.empty((13, 3))  # this scenario's 3-vectors, reused
+    palm, obj, vp, vo, palm_new, obj_new = (
+        vectors[0],
+        vectors[1],
+        vectors[2],
+        vectors[3],
+        vectors[4],
+        vectors[5],
+    )
+    f_obj, f_arm, f_palm, f_obj_t, st = vectors[6], vectors[7], vectors[8], vectors[9], vectors[10]
+    ol, fwd = vectors[11], vectors[12]  # the object in the palm frame; Algorithm 4's start forward
     for b in range(nb):
         dt = par[b, P_DT]
+        rot_n[:, :, b] = rot[:, :, b]  # the fields the phases below change only sometimes
+        local_n[:, b, :] = local[:, b, :]
+        lift_n[b] = lift_start[b]
+        target_n[b, :] = target[b, :]
         for i in range(3):
             palm[i] = pos[i, b, 0]
             obj[i] = pos[i, b, N_HAND]
@@ -600,111 +718,25 @@ def _step_batch(
         for i in range(3, N_HAND):
             front = front or col[b, i]
         coupled = back and front and (ph == LIFT or ph == CARRY)
-        m_h, m_o, m_t = par[b, P_MH], par[b, P_MO], par[b, P_MT]
-        # sim.forces.object_external: gravity, the ground spring (end of step), friction
-        f_obj[0], f_obj[1], f_obj[2] = 0.0, par[b, P_WEIGHT_Y], 0.0
-        depth = par[b, P_RO] - (obj[1] + vo[1] * dt)
-        if g_on and depth > 0.0:
-            m = m_t if coupled else m_o
-            other = f_obj[1] + (par[b, P_LIFT_FORCE] if coupled and ph == LIFT else 0.0)
-            damping = par[b, P_DAMPING]
-            spring = (par[b, P_K] * depth - damping * (vo[1] + other * dt / m)) / (1.0 + damping * dt / m)
-            spring = max(spring, 0.0)
-            f_obj[1] += spring
-            speed = math.sqrt(vo[0] * vo[0] + vo[2] * vo[2])
-            friction = min(par[b, P_FRICTION] * spring, m * speed / dt)
-            friction /= max(speed, 1e-12)
-            f_obj[0] -= friction * vo[0]
-            f_obj[2] -= friction * vo[2]
-        # the arm's force for the phase
-        if ph == APPROACH:  # sim.forces.approach_force
-            d0 = (obj[0] + vo[0] * dt) - (palm[0] + vp[0] * dt)
-            d1 = (obj[1] + vo[1] * dt) - (palm[1] + vp[1] * dt)
-            d2 = (obj[2] + vo[2] * dt) - (palm[2] + vp[2] * dt)
-            dist = _norm3(d0, d1, d2)
-            g = dist - reach[b, 0]
-            top = par[b, P_APPROACH_SPEED]
-            if par[b, P_ROT_PAPER] == 0.0:
-                facing = (rot[0, 2, b] * d0 + rot[1, 2, b] * d1 + rot[2, 2, b] * d2) / max(dist, 1e-12)
-                top = top * max(facing, 0.0)
-            speed = min(top, 0.5 * max(g, 0.0) / dt)
-            per = speed / max(dist, 1e-12)
-            f_arm[0] = m_h * (d0 * per - vp[0]) / dt
-            f_arm[1] = m_h * (d1 * per - vp[1]) / dt
-            f_arm[2] = m_h * (d2 * per - vp[2]) / dt
+        _object_external(par, b, obj, vo, g_on, coupled, ph == LIFT, f_obj)
+        if ph == APPROACH:
+            _approach_force(par, b, reach[b, 0], rot, palm, vp, obj, vo, f_arm)
         elif ph == CLOSE:  # sim.forces.stop_force
             for i in range(3):
-                f_arm[i] = vp[i] * (-m_h / dt)
+                f_arm[i] = vp[i] * (-par[b, P_MH] / dt)
         elif ph == LIFT:  # sim.forces.lift_force
             f_arm[0], f_arm[1], f_arm[2] = 0.0, par[b, P_LIFT_FORCE], 0.0
-        else:  # carry, release: sim.forces.carry_force
-            e0 = target_n[b, 0] - (palm[0] + vp[0] * dt)
-            e1 = target_n[b, 1] - (palm[1] + vp[1] * dt)
-            e2 = target_n[b, 2] - (palm[2] + vp[2] * dt)
-            dist = _norm3(e0, e1, e2)
-            speed = min(par[b, P_CARRY_SPEED], dist / _CARRY_TAU)
-            per = speed / max(dist, 1e-12)
-            m = m_t if coupled else m_h
-            f_arm[0], f_arm[1], f_arm[2] = e0, e1, e2
-            for i in range(3):
-                f_arm[i] = m * (f_arm[i] * per - vp[i]) / dt
-                if coupled:
-                    f_arm[i] -= f_obj[i]
-            cap = min(1.0, par[b, P_LIFT_FORCE] / max(_norm3(f_arm[0], f_arm[1], f_arm[2]), 1e-12))
-            for i in range(3):
-                f_arm[i] *= cap
-        # Algorithm 3, the force transfer (sim.forces.transfer)
+        else:  # carry, release
+            _carry_force(par, b, target_n[b], palm, vp, coupled, f_obj, f_arm)
         if coupled:
-            first = inst[b]
-            for i in range(3):
-                ma = (m_o * f_arm[i] - m_h * f_obj[i]) / m_t
-                f_palm[i] = f_arm[i] - ma
-                f_obj_t[i] = f_obj[i] + ma
-                st[i] = ma
-                if first:
-                    v_common = (m_h * vp[i] + m_o * vo[i]) / m_t
-                    f_palm[i] = f_palm[i] + m_h * (v_common - vp[i]) / dt
-                    f_obj_t[i] = f_obj_t[i] + m_o * (v_common - vo[i]) / dt
+            _transfer(par, b, f_arm, f_obj, vp, vo, inst[b], f_palm, f_obj_t, st)
         else:
             for i in range(3):
                 f_palm[i] = f_arm[i]
                 f_obj_t[i] = f_obj[i]
                 st[i] = 0.0
-            # sim.contact.may_reach, then cancel_into_hand (Algorithm 5 for the object)
-            speed = _norm3(vo[0], vo[1], vo[2]) + _norm3(vp[0], vp[1], vp[2]) + par[b, P_SPEED_BOUND]
-            g_min = gap[b, 0]
-            for i in range(1, N_HAND):
-                g_min = min(g_min, gap[b, i])
-            if g_min < speed * (2.0 * dt) + par[b, P_EPS_MAX]:
-                dt_m = dt / m_o
-                vn0 = vp[0] + f_palm[0] * par[b, P_DT_MH]
-                vn1 = vp[1] + f_palm[1] * par[b, P_DT_MH]
-                vn2 = vp[2] + f_palm[2] * par[b, P_DT_MH]
-                u0 = vo[0] + f_obj_t[0] * dt_m - vn0
-                u1 = vo[1] + f_obj_t[1] * dt_m - vn1
-                u2 = vo[2] + f_obj_t[2] * dt_m - vn2
-                s0 = s1 = s2 = 0.0
-                for i in range(N_HAND):
-                    n0 = obj[0] - pos[0, b, i]
-                    n1 = obj[1] - pos[1, b, i]
-                    n2 = obj[2] - pos[2, b, i]
-                    length = max(_norm3(n0, n1, n2), 1e-12)
-                    n0, n1, n2 = n0 / length, n1 / length, n2 / length
-                    gap_next = (
-                        gap[b, i] + ((vo[0] - vp[0]) * n0 + (vo[1] - vp[1]) * n1 + (vo[2] - vp[2]) * n2) * dt
-                    )
-                    rel = u0 * n0 + u1 * n1 + u2 * n2
-                    into = min(rel + max(gap_next, 0.0) / dt, 0.0)
-                    s0 += into * n0
-                    s1 += into * n1
-                    s2 += into * n2
-                k = -(m_o / dt)
-                f_obj_t[0] += k * s0
-                f_obj_t[1] += k * s1
-                f_obj_t[2] += k * s2
-                st[0] += k * s0
-                st[1] += k * s1
-                st[2] += k * s2
+            if _may_reach(par, b, vp, vo, gap):
+                _cancel_into_hand(par, b, pos, gap, obj, vo, vp, f_palm, f_obj_t, st)
 
         # 3. explicit Euler (pass 2): new velocities from the forces, new positions from the old velocities
         for i in range(3):
@@ -795,23 +827,6 @@ def _step_batch(
             q_n[b, FINGER_Q0 + j] = new_fq[b, j]
         t_n[b] = t[b] + dt
         inst_n[b] = not coupled
-    return (
-        t_n,
-        phase_n,
-        pos_n,
-        vel_n,
-        force_n,
-        stored_n,
-        col_n,
-        gap_n,
-        q_n,
-        rot_n,
-        local_n,
-        inst_n,
-        ground_n,
-        lift_n,
-        target_n,
-    )
 
 
 if numba is not None:
@@ -825,7 +840,14 @@ if numba is not None:
     _done_levels = _jit(_done_levels)
     _entry_angle = _jit(_entry_angle)
     _finger_frame = _jit(_finger_frame)
+    _planar_chain = _jit(_planar_chain)
     _place_finger = _jit(_place_finger)
     _close_fingers = _jit(_close_fingers)
     _local_components = _jit(_local_components)
+    _object_external = _jit(_object_external)
+    _approach_force = _jit(_approach_force)
+    _carry_force = _jit(_carry_force)
+    _transfer = _jit(_transfer)
+    _may_reach = _jit(_may_reach)
+    _cancel_into_hand = _jit(_cancel_into_hand)
     _step_batch = _jit(_step_batch)

@@ -235,3 +235,27 @@ def test_needs_compile_reads_numbas_cache_index(tmp_path):
     assert ask(NUMBA_CACHE_DIR=str(tmp_path)) == "True"
     if os.access(kernel.__file__, os.W_OK):  # the cache lives beside the source when it can
         assert ask() == "False"
+
+
+def test_the_compiled_step_calls_no_python_while_it_runs():
+    """Nothing of numba's runs as Python inside a step (it used to box each returned array through a
+    Python callback): a signal handler that raises, as bridge.guard's does, could fire inside such a
+    callback and surface as a SystemError instead of its own exception."""
+    import sys
+
+    model = build_model(load_scenario("default"))
+    s = initial_state(model)
+    for _ in range(150):  # in the close phase: fingers, contacts, every branch of a busy step
+        s = kernel.step(model, s)
+    python_calls = []
+
+    def hook(frame, event, arg):
+        if event == "call":
+            python_calls.append(frame.f_code.co_filename)
+
+    sys.setprofile(hook)
+    try:
+        kernel.step(model, s)
+    finally:
+        sys.setprofile(None)
+    assert python_calls and not [f for f in python_calls if "numba" in f], python_calls
