@@ -70,6 +70,7 @@ LF_BASE0, LF_FRAME0, LF_REACH20, LF_TOUCH20 = LF_BASE.start, LF_FRAME.start, LF_
 LF_LENGTH0, LF_ELL0, LF_UPPER0 = LF_LENGTH.start, LF_ELL.start, LF_UPPER.start
 
 N_HAND = OBJECT_INDEX
+WORK_ROWS = 11  # the finger chain's scratch rows: frame (3), c, s, flex, cand, ja, jb, pa, pb
 _LIMIT_TOL = 1e-9  # sim.fingers._LIMIT_TOL
 _TWO_PI = 2.0 * math.pi
 _CARRY_TAU = 0.1  # sim.forces.CARRY_TIME_CONSTANT
@@ -409,9 +410,8 @@ def _planar_chain(fin, b, f, c, s, ja, jb, pa, pb):
             pb[k] += jb[k]
 
 
-def _place_finger(fin, b, f, frame, c, s, plane, local_out, col_b):
+def _place_finger(fin, b, f, frame, c, s, ja, jb, pa, pb, local_out, col_b):
     """Finger f's particles in the palm frame, knuckle + a·y + b·z (the sum in close_fingers)."""
-    ja, jb, pa, pb = plane[0], plane[1], plane[2], plane[3]
     _planar_chain(fin, b, f, c, s, ja, jb, pa, pb)
     for k in range(3):
         p = SLOT_PARTICLE[f, k]
@@ -420,16 +420,12 @@ def _place_finger(fin, b, f, frame, c, s, plane, local_out, col_b):
                 local_out[i, col_b, p] = fin[b, LF_BASE0 + i, f] + pa[k] * frame[1, i] + pb[k] * frame[2, i]
 
 
-def _close_fingers(fin, base_rot, fq, b, done, ol, new_q, local_out, col_b):
-    """sim.fingers.close_fingers for scenario b: new_q[b] (19) and local_out[:, col_b, :] (15)."""
+def _close_fingers(fin, base_rot, fq, b, done, ol, new_q, local_out, col_b, work):
+    """sim.fingers.close_fingers for scenario b: new_q[b] (19) and local_out[:, col_b, :] (15).
+    ``work``: scratch (WORK_ROWS, 3)."""
     delta, cos_d, sin_d = fin[b, LF_DELTA, 0], fin[b, LF_COS, 0], fin[b, LF_SIN, 0]
-    frame = np.empty((3, 3))
-    c = np.empty(3)
-    s = np.empty(3)
-    flex = np.empty(3)
-    cand = np.empty(3)
-    plane = np.empty((4, 3))
-    ja, jb, pa, pb = plane[0], plane[1], plane[2], plane[3]
+    frame, c, s, flex, cand = work[0:3], work[3], work[4], work[5], work[6]
+    ja, jb, pa, pb = work[7], work[8], work[9], work[10]
     for i in range(3):
         local_out[i, col_b, 0] = 0.0
     for f in range(5):
@@ -486,19 +482,17 @@ def _close_fingers(fin, base_rot, fq, b, done, ol, new_q, local_out, col_b):
                 cm, sm = c[m], s[m]
                 c[m] = cm * cs - sm * sn
                 s[m] = sm * cs + cm * sn
-        _place_finger(fin, b, f, frame, c, s, plane, local_out, col_b)
+        _place_finger(fin, b, f, frame, c, s, ja, jb, pa, pb, local_out, col_b)
         for k in range(3):
             j = FLEX_INDEX[f, k]
             if j >= 0:
                 new_q[b, j] = flex[k]
 
 
-def _local_components(fin, base_rot, fq, b, local_out, col_b):
+def _local_components(fin, base_rot, fq, b, local_out, col_b, work):
     """sim.kinematics.local_components for scenario b (cos/sin of the cumulative angles)."""
-    frame = np.empty((3, 3))
-    c = np.empty(3)
-    s = np.empty(3)
-    plane = np.empty((4, 3))
+    frame, c, s = work[0:3], work[3], work[4]
+    ja, jb, pa, pb = work[7], work[8], work[9], work[10]
     for i in range(3):
         local_out[i, col_b, 0] = 0.0
     for f in range(5):
@@ -509,7 +503,7 @@ def _local_components(fin, base_rot, fq, b, local_out, col_b):
             flex = 0.0 if j < 0 else fq[b, j]
             phi = flex if k == 0 else phi + flex
             c[k], s[k] = math.cos(phi), math.sin(phi)
-        _place_finger(fin, b, f, frame, c, s, plane, local_out, col_b)
+        _place_finger(fin, b, f, frame, c, s, ja, jb, pa, pb, local_out, col_b)
 
 
 def _object_external(par, b, obj, vo, ground_on, coupled, lifting, out):
@@ -591,9 +585,11 @@ def _cancel_into_hand(par, b, pos, gap, obj, vo, vp, f_palm, f_obj_t, stored):
     """sim.contact.cancel_into_hand (Algorithm 5 for the object), added to f_obj_t and stored."""
     dt, m_o = par[b, P_DT], par[b, P_MO]
     dt_m = dt / m_o
-    u = np.empty(3)  # the object's predicted velocity relative to the palm's next one
-    for i in range(3):
-        u[i] = vo[i] + f_obj_t[i] * dt_m - (vp[i] + f_palm[i] * par[b, P_DT_MH])
+    # the object's predicted velocity relative to the palm's next one
+    dt_mh = par[b, P_DT_MH]
+    u0 = vo[0] + f_obj_t[0] * dt_m - (vp[0] + f_palm[0] * dt_mh)
+    u1 = vo[1] + f_obj_t[1] * dt_m - (vp[1] + f_palm[1] * dt_mh)
+    u2 = vo[2] + f_obj_t[2] * dt_m - (vp[2] + f_palm[2] * dt_mh)
     s0 = s1 = s2 = 0.0
     for p in range(N_HAND):
         n0, n1, n2 = obj[0] - pos[0, b, p], obj[1] - pos[1, b, p], obj[2] - pos[2, b, p]
@@ -601,7 +597,7 @@ def _cancel_into_hand(par, b, pos, gap, obj, vo, vp, f_palm, f_obj_t, stored):
         n0, n1, n2 = n0 / length, n1 / length, n2 / length
         closing = (vo[0] - vp[0]) * n0 + (vo[1] - vp[1]) * n1 + (vo[2] - vp[2]) * n2
         gap_next = gap[b, p] + closing * dt
-        into = min(u[0] * n0 + u[1] * n1 + u[2] * n2 + max(gap_next, 0.0) / dt, 0.0)
+        into = min(u0 * n0 + u1 * n1 + u2 * n2 + max(gap_next, 0.0) / dt, 0.0)
         s0 += into * n0
         s1 += into * n1
         s2 += into * n2
@@ -655,6 +651,11 @@ def _step_batch(
     euler = np.empty((nb, 3))
     fq = q[:, FINGER_Q0:]
     new_fq = np.empty((nb, n_q - FINGER_Q0))
+    rot_n[...] = rot  # the fields the phases below change only sometimes
+    local_n[...] = local
+    lift_n[...] = lift_start
+    target_n[...] = target
+    work = np.empty((WORK_ROWS, 3))  # the finger chain's scratch
     vectors = np.empty((13, 3))  # this scenario's 3-vectors, reused
     palm, obj, vp, vo, palm_new, obj_new = (
         vectors[0],
@@ -668,10 +669,6 @@ def _step_batch(
     ol, fwd = vectors[11], vectors[12]  # the object in the palm frame; Algorithm 4's start forward
     for b in range(nb):
         dt = par[b, P_DT]
-        rot_n[:, :, b] = rot[:, :, b]  # the fields the phases below change only sometimes
-        local_n[:, b, :] = local[:, b, :]
-        lift_n[b] = lift_start[b]
-        target_n[b, :] = target[b, :]
         for i in range(3):
             palm[i] = pos[i, b, 0]
             obj[i] = pos[i, b, N_HAND]
@@ -761,7 +758,7 @@ def _step_batch(
                     + (obj_new[1] - palm_new[1]) * rot_n[1, j, b]
                     + (obj_new[2] - palm_new[2]) * rot_n[2, j, b]
                 )
-            _close_fingers(fin, base_rot, fq, b, done, ol, new_fq, local_n, b)
+            _close_fingers(fin, base_rot, fq, b, done, ol, new_fq, local_n, b, work)
             flexed = False
             for j in range(n_q - FINGER_Q0):
                 flexed = flexed or new_fq[b, j] != fq[b, j]
@@ -779,7 +776,7 @@ def _step_batch(
                 flexed = flexed or new_fq[b, j] != fq[b, j]
             if flexed:
                 moved = True
-                _local_components(fin, base_rot, new_fq, b, local_n, b)
+                _local_components(fin, base_rot, new_fq, b, local_n, b, work)
 
         # 5. forward kinematics (Algorithm 2) of the phalanges, or their translation with the palm
         if moved:
