@@ -37,7 +37,7 @@ from sim.names import JOINT_INDEX
 from .buses.base import Bus, Reading
 from .drivelog import CycleRecord, DriveLogWriter
 from .errors import BridgeError, BusError, PortError
-from .guard import StopRequested, TorqueGuard
+from .guard import StopRequested, TorqueGuard, stop_behind
 from .handfile import Hand
 from .jointmap import JointMap
 from .progress import Progress
@@ -289,6 +289,13 @@ class Driver:
                     result.stopped_by = "signal"
                     event = f"stopped by {err}"
                     raise
+                except SystemError as err:  # a signal raised inside a C extension's Python callback
+                    stop = stop_behind(err)
+                    if stop is None:
+                        raise
+                    result.stopped_by = "signal"
+                    event = f"stopped by {stop}"
+                    raise stop from None
                 except DriveFaultError as err:
                     result.stopped_by = "fault"
                     event = f"fault: {err}"

@@ -28,6 +28,19 @@ class StopRequested(KeyboardInterrupt):
         super().__init__(signal.Signals(signum).name)
 
 
+def stop_behind(err: BaseException) -> StopRequested | None:
+    """The StopRequested that ``err`` wraps, if any: a signal handler that raises inside Python code
+    called back from C (a compiled extension's callback) surfaces as a SystemError whose cause is the
+    StopRequested. Returns None when no signal is behind it."""
+    seen = set()
+    while err is not None and id(err) not in seen:
+        if isinstance(err, StopRequested):
+            return err
+        seen.add(id(err))
+        err = err.__cause__ or err.__context__
+    return None
+
+
 class TorqueGuard:
     """Turn torque off on ``buses`` however the block is left. Safe to nest; ``release()`` is idempotent."""
 

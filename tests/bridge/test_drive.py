@@ -148,6 +148,38 @@ def test_stop_request_turns_torque_off_and_completes_the_log(tmp_path):
     assert rows.column("event")[-1] == "stopped by SIGTERM; torque off"
 
 
+def test_a_signal_wrapped_in_a_system_error_is_still_a_stop(tmp_path):
+    """A signal handler raising inside a C extension's Python callback surfaces as a SystemError
+    caused by the StopRequested; the drive still reports the signal, not a crash."""
+
+    def hook(k):
+        if k == 25:
+            try:
+                raise StopRequested(15)
+            except StopRequested as stop:
+                raise SystemError("<callback> returned a result with an exception set") from stop
+
+    driver, bus, log = _rig(tmp_path, Hooked(ReplaySource(_targets(), DT), hook))
+    with pytest.raises(StopRequested) as err:
+        driver.run()
+    assert err.value.signum == 15
+    log.close()
+    assert not any(s.torque for s in bus.mock_servos.values())
+    assert read_csv_log(tmp_path / "drive.csv").column("event")[-1] == "stopped by SIGTERM; torque off"
+
+
+def test_a_plain_system_error_is_not_taken_for_a_stop(tmp_path):
+    def hook(k):
+        if k == 25:
+            raise SystemError("a real bug")
+
+    driver, bus, log = _rig(tmp_path, Hooked(ReplaySource(_targets(), DT), hook))
+    with pytest.raises(SystemError, match="a real bug"):
+        driver.run()
+    log.close()
+    assert not any(s.torque for s in bus.mock_servos.values())
+
+
 def test_closing_stops_when_the_load_passes_the_threshold(tmp_path):
     jm = JointMap(load_hand("mock25"))
     index = jm.hand.servos_of_joint("index_proximal_x")[0]
