@@ -166,11 +166,12 @@ def test_finger_closing_agrees_on_random_poses(n, rate, radius):
     q_k = fq.copy()
     local_k = np.zeros((3, n, 15))
     done_k = np.empty((3, 5), dtype=bool)
+    work = np.empty((kernel.WORK_ROWS, 3))
     for b in range(n):
         kernel._done_levels(collided, fq, packed.finger, b, done_k)
         assert np.array_equal(done_k, done[:, b]), b
         kernel._close_fingers(
-            packed.finger, packed.base_rot, fq, b, done_k, obj_local[:, b].copy(), q_k, local_k, b
+            packed.finger, packed.base_rot, fq, b, done_k, obj_local[:, b].copy(), q_k, local_k, b, work
         )
     np.testing.assert_allclose(q_k, q_ref, rtol=0, atol=1e-12)
     np.testing.assert_allclose(local_k, local_ref, rtol=0, atol=1e-12)
