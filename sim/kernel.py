@@ -10,7 +10,7 @@ batch's scenarios is compiled code, not Python. ``tests/sim/test_sim_kernel.py``
 agree on every field of every step of every shipped scenario, so the two cannot drift apart.
 
 ``step(model, state)`` takes and returns the :class:`sim.state.State` of :mod:`sim.step`; nothing else
-changes for a caller. Which of the two ``sim.step.step`` runs is chosen in :mod:`sim.step`
+changes for a caller. Which of the two ``sim.step.step`` runs is chosen by :mod:`sim.backend`
 (``GRASPBRIDGE_SIM_BACKEND``).
 
 Each section below names the function of the reference it mirrors; read that one's docstring for the
@@ -26,7 +26,8 @@ import weakref
 
 import numpy as np
 
-from .kinematics import FINGER_Q0
+from . import aim, fingers, forces
+from .kinematics import ABDUCTION_INDEX, FINGER_Q0, FLEXION_INDEX
 from .model import (
     FINGER_ROWS,
     LF_ABD,
@@ -42,7 +43,7 @@ from .model import (
     LF_UPPER,
     Model,
 )
-from .names import OBJECT_INDEX
+from .names import FINGERS, HAND_PARTICLES, OBJECT_INDEX, PHALANGES
 from .state import APPROACH, CARRY, CLOSE, LIFT, RELEASE, State, assemble
 
 try:
@@ -71,10 +72,17 @@ LF_LENGTH0, LF_ELL0, LF_UPPER0 = LF_LENGTH.start, LF_ELL.start, LF_UPPER.start
 
 N_HAND = OBJECT_INDEX
 WORK_ROWS = 11  # the finger chain's scratch rows: frame (3), c, s, flex, cand, ja, jb, pa, pb
-_LIMIT_TOL = 1e-9  # sim.fingers._LIMIT_TOL
 _TWO_PI = 2.0 * math.pi
-_CARRY_TAU = 0.1  # sim.forces.CARRY_TIME_CONSTANT
-_ANTIPARALLEL, _NO_UP, _NO_TARGET, _NEGLIGIBLE, _LEVEL = 1e-9, 1e-6, 1e-9, 1e-12, 1e-9  # sim.aim
+# The reference's tolerances (one definition each; numba reads module globals as constants).
+_LIMIT_TOL = fingers._LIMIT_TOL
+_CARRY_TAU = forces.CARRY_TIME_CONSTANT
+_ANTIPARALLEL, _NO_UP, _NO_TARGET, _NEGLIGIBLE, _LEVEL = (
+    aim._ANTIPARALLEL,
+    aim._NO_UP,
+    aim._NO_TARGET,
+    aim._NEGLIGIBLE,
+    aim._LEVEL,
+)
 
 
 def available() -> bool:
@@ -94,26 +102,18 @@ def needs_compile() -> bool:
         return False
 
 
-def _slot_particle(f: int, level: int) -> int:
-    """Hand particle index of finger ``f``'s phalanx at ``level`` (names.HAND_PARTICLES order)."""
-    return 1 + level if f == 0 else 3 + (f - 1) * 3 + level
-
-
-def _flex_index(f: int, level: int) -> int:
-    """Index into the 19 finger joints of the flexion at (finger, level); -1 for the thumb's distal."""
-    if f == 0:
-        return (0, 2, -1)[level]
-    return 3 + (f - 1) * 4 + (0, 2, 3)[level]
-
-
-def _abd_index(f: int) -> int:
-    return 1 if f == 0 else 3 + (f - 1) * 4 + 1
-
-
-# Lookup tables (small int arrays the compiled code indexes).
-SLOT_PARTICLE = np.array([[_slot_particle(f, k) if f or k < 2 else -1 for k in range(3)] for f in range(5)])
-FLEX_INDEX = np.array([[_flex_index(f, k) for k in range(3)] for f in range(5)])
-ABD_INDEX = np.array([_abd_index(f) for f in range(5)])
+# Lookup tables the compiled code indexes, per (finger, level): the hand particle (-1 for the thumb's
+# missing distal), the index into the 19 finger joints of the flexion (-1 likewise); per finger: the
+# abduction's index.
+SLOT_PARTICLE = np.array(
+    [
+        [HAND_PARTICLES.index(f"{f}_{p}") if f"{f}_{p}" in HAND_PARTICLES else -1 for p in PHALANGES]
+        for f in FINGERS
+    ]
+)
+FLEX_INDEX = FLEXION_INDEX
+ABD_INDEX = ABDUCTION_INDEX
+assert ((SLOT_PARTICLE < 0) == (FLEX_INDEX < 0)).all()
 
 
 def _params(model: Model) -> np.ndarray:
