@@ -48,8 +48,12 @@ from .state import APPROACH, CARRY, CLOSE, LIFT, RELEASE, State, assemble
 
 try:
     import numba
-except ImportError:  # pragma: no cover - numba is a declared dependency; sim.step falls back to numpy
+except ImportError:  # pragma: no cover - numba is a declared dependency; sim.backend falls back to numpy
     numba = None
+
+# Compiled once per machine and cached beside the source. Without numba the functions stay plain Python
+# (step() refuses to run them: far too slow), which also lets a debugger step through them.
+_jit = numba.njit(cache=True, nogil=True) if numba is not None else (lambda fn: fn)
 
 # Columns of the per-scenario parameter table (Model fields, one row per scenario; see _params).
 _PARAM_COLUMNS = (
@@ -250,13 +254,15 @@ def step(model: Model, state: State) -> State:
 
 
 # ---------------------------------------------------------------------------------------------------
-# The compiled code. Plain Python functions, compiled below when numba is there.
+# The compiled code: scalar functions over one scenario b.
 
 
+@_jit
 def _norm3(x, y, z):
     return math.sqrt(x * x + y * y + z * z)
 
 
+@_jit
 def _rotate_about(r, b, k0, k1, k2, angle):
     """sim.aim.rotate_about on the frame r[:, :, b] in place."""
     c, s = math.cos(angle), math.sin(angle)
@@ -272,6 +278,7 @@ def _rotate_about(r, b, k0, k1, k2, angle):
         r[2, j, b] = c * r2 + s * x2 + omc * k2 * kd
 
 
+@_jit
 def _matrix_to_euler(r, b, euler):
     """sim.kinematics.matrix_to_euler of r[:, :, b] into euler[b]."""
     r02, r12, r22 = r[0, 2, b], r[1, 2, b], r[2, 2, b]
@@ -285,6 +292,7 @@ def _matrix_to_euler(r, b, euler):
         euler[b, 2] = math.atan2(r[1, 0, b], r[1, 1, b])
 
 
+@_jit
 def _euler_to_matrix(rx, ry, rz, r, b):
     """sim.kinematics.euler_to_matrix into r[:, :, b]."""
     cx, cy, cz = math.cos(rx), math.cos(ry), math.cos(rz)
@@ -300,6 +308,7 @@ def _euler_to_matrix(rx, ry, rz, r, b):
     r[2, 2, b] = cy * cx
 
 
+@_jit
 def _aim_step(r, b, palm, obj, max_angle):
     """sim.aim.aim_step for scenario b: turns r[:, :, b] in place, returns whether it turned."""
     f0, f1, f2 = r[0, 2, b], r[1, 2, b], r[2, 2, b]
@@ -333,6 +342,7 @@ def _aim_step(r, b, palm, obj, max_angle):
     return turned or rolled
 
 
+@_jit
 def _paper_step(euler, b, fwd, palm, obj, step_angle, r):
     """sim.aim.paper_step (Algorithm 4) for scenario b: euler[b] and r[:, :, b] in place; changed?"""
     b0, b1, b2 = obj[0] - palm[0], obj[1] - palm[1], obj[2] - palm[2]
@@ -351,6 +361,7 @@ def _paper_step(euler, b, fwd, palm, obj, step_angle, r):
     return changed
 
 
+@_jit
 def _done_levels(col, fq, fin, b, done):
     """sim.fingers.done_levels for scenario b into done (3, 5)."""
     # the thumb (finger 0): proximal, intermediate
@@ -370,6 +381,7 @@ def _done_levels(col, fq, fin, b, done):
                 done[k, f] = True
 
 
+@_jit
 def _entry_angle(d2, a_, b_, c_, amp):
     """sim.fingers._entry_angle."""
     kappa = (d2 - a_) / max(amp, 1e-150)
@@ -377,6 +389,7 @@ def _entry_angle(d2, a_, b_, c_, amp):
     return x % _TWO_PI  # Python's float modulo, as np.mod: the result is in [0, 2π)
 
 
+@_jit
 def _finger_frame(fin, base_rot, fq, b, f, frame):
     """The finger's x, y, z axes in the palm frame into frame (3 axes, 3 components)."""
     abd = fq[b, ABD_INDEX[f]]
@@ -393,6 +406,7 @@ def _finger_frame(fin, base_rot, fq, b, f, frame):
             frame[2, i] = base_rot[b, i, 2, f]
 
 
+@_jit
 def _planar_chain(fin, b, f, c, s, ja, jb, pa, pb):
     """sim.fingers._planar for finger f: joint k (the start of bone k; joint 0 is the knuckle, the
     plane's origin) at (ja[k], jb[k]) and particle k at (pa[k], pb[k]), from the bone directions
@@ -410,6 +424,7 @@ def _planar_chain(fin, b, f, c, s, ja, jb, pa, pb):
             pb[k] += jb[k]
 
 
+@_jit
 def _place_finger(fin, b, f, frame, c, s, ja, jb, pa, pb, local_out, col_b):
     """Finger f's particles in the palm frame, knuckle + a·y + b·z (the sum in close_fingers)."""
     _planar_chain(fin, b, f, c, s, ja, jb, pa, pb)
@@ -420,6 +435,7 @@ def _place_finger(fin, b, f, frame, c, s, ja, jb, pa, pb, local_out, col_b):
                 local_out[i, col_b, p] = fin[b, LF_BASE0 + i, f] + pa[k] * frame[1, i] + pb[k] * frame[2, i]
 
 
+@_jit
 def _close_fingers(fin, base_rot, fq, b, done, ol, new_q, local_out, col_b, work):
     """sim.fingers.close_fingers for scenario b: new_q[b] (19) and local_out[:, col_b, :] (15).
     ``work``: scratch (WORK_ROWS, 3)."""
@@ -489,6 +505,7 @@ def _close_fingers(fin, base_rot, fq, b, done, ol, new_q, local_out, col_b, work
                 new_q[b, j] = flex[k]
 
 
+@_jit
 def _local_components(fin, base_rot, fq, b, local_out, col_b, work):
     """sim.kinematics.local_components for scenario b (cos/sin of the cumulative angles)."""
     frame, c, s = work[0:3], work[3], work[4]
@@ -506,6 +523,7 @@ def _local_components(fin, base_rot, fq, b, local_out, col_b, work):
         _place_finger(fin, b, f, frame, c, s, ja, jb, pa, pb, local_out, col_b)
 
 
+@_jit
 def _object_external(par, b, obj, vo, ground_on, coupled, lifting, out):
     """sim.forces.object_external: gravity, the ground spring (end of step) and friction, into out."""
     dt = par[b, P_DT]
@@ -525,6 +543,7 @@ def _object_external(par, b, obj, vo, ground_on, coupled, lifting, out):
         out[2] -= friction * vo[2]
 
 
+@_jit
 def _approach_force(par, b, reach_palm, rot, palm, vp, obj, vo, out):
     """sim.forces.approach_force into out."""
     dt, m_h = par[b, P_DT], par[b, P_MH]
@@ -541,6 +560,7 @@ def _approach_force(par, b, reach_palm, rot, palm, vp, obj, vo, out):
         out[i] = m_h * (out[i] * per - vp[i]) / dt
 
 
+@_jit
 def _carry_force(par, b, target, palm, vp, held, f_obj, out):
     """sim.forces.carry_force toward target (3,) into out."""
     dt = par[b, P_DT]
@@ -558,6 +578,7 @@ def _carry_force(par, b, target, palm, vp, held, f_obj, out):
         out[i] *= cap
 
 
+@_jit
 def _transfer(par, b, f_arm, f_obj, vp, vo, first, f_palm, f_obj_t, stored):
     """sim.forces.transfer (Algorithm 3: massAdjust, and inst's velocity equalisation) for a held object."""
     dt, m_h, m_o, m_t = par[b, P_DT], par[b, P_MH], par[b, P_MO], par[b, P_MT]
@@ -572,6 +593,7 @@ def _transfer(par, b, f_arm, f_obj, vp, vo, first, f_palm, f_obj_t, stored):
             f_obj_t[i] = f_obj_t[i] + m_o * (v_common - vo[i]) / dt
 
 
+@_jit
 def _may_reach(par, b, vp, vo, gap):
     """sim.contact.may_reach."""
     speed = _norm3(vo[0], vo[1], vo[2]) + _norm3(vp[0], vp[1], vp[2]) + par[b, P_SPEED_BOUND]
@@ -581,6 +603,7 @@ def _may_reach(par, b, vp, vo, gap):
     return g_min < speed * (2.0 * par[b, P_DT]) + par[b, P_EPS_MAX]
 
 
+@_jit
 def _cancel_into_hand(par, b, pos, gap, obj, vo, vp, f_palm, f_obj_t, stored):
     """sim.contact.cancel_into_hand (Algorithm 5 for the object), added to f_obj_t and stored."""
     dt, m_o = par[b, P_DT], par[b, P_MO]
@@ -607,6 +630,7 @@ def _cancel_into_hand(par, b, pos, gap, obj, vo, vp, f_palm, f_obj_t, stored):
         stored[i] += k * total
 
 
+@_jit
 def _step_batch(
     par,
     reach,
@@ -824,27 +848,3 @@ def _step_batch(
             q_n[b, FINGER_Q0 + j] = new_fq[b, j]
         t_n[b] = t[b] + dt
         inst_n[b] = not coupled
-
-
-if numba is not None:
-    _jit = numba.njit(cache=True, nogil=True)
-    _norm3 = _jit(_norm3)
-    _rotate_about = _jit(_rotate_about)
-    _matrix_to_euler = _jit(_matrix_to_euler)
-    _euler_to_matrix = _jit(_euler_to_matrix)
-    _aim_step = _jit(_aim_step)
-    _paper_step = _jit(_paper_step)
-    _done_levels = _jit(_done_levels)
-    _entry_angle = _jit(_entry_angle)
-    _finger_frame = _jit(_finger_frame)
-    _planar_chain = _jit(_planar_chain)
-    _place_finger = _jit(_place_finger)
-    _close_fingers = _jit(_close_fingers)
-    _local_components = _jit(_local_components)
-    _object_external = _jit(_object_external)
-    _approach_force = _jit(_approach_force)
-    _carry_force = _jit(_carry_force)
-    _transfer = _jit(_transfer)
-    _may_reach = _jit(_may_reach)
-    _cancel_into_hand = _jit(_cancel_into_hand)
-    _step_batch = _jit(_step_batch)
