@@ -51,9 +51,20 @@ try:
 except ImportError:  # pragma: no cover - numba is a declared dependency; sim.backend falls back to numpy
     numba = None
 
-# Compiled once per machine and cached beside the source. Without numba the functions stay plain Python
-# (step() refuses to run them: far too slow), which also lets a debugger step through them.
-_jit = numba.njit(cache=True, nogil=True) if numba is not None else (lambda fn: fn)
+
+def _jit(fn):
+    """Compile ``fn`` with numba, cached beside the source (or in numba's user-wide cache). Where no
+    cache location is writable (a read-only install without a home directory) numba refuses caching
+    at this point; the kernel then compiles in every process instead of failing to import. Without
+    numba the functions stay plain Python (step() refuses to run them: far too slow), which also lets
+    a debugger step through them."""
+    if numba is None:
+        return fn
+    try:
+        return numba.njit(cache=True, nogil=True)(fn)
+    except RuntimeError:  # "cannot cache function ...: no locator available"
+        return numba.njit(nogil=True)(fn)
+
 
 # Columns of the per-scenario parameter table (Model fields, one row per scenario; see _params).
 _PARAM_COLUMNS = (

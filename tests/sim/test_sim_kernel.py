@@ -260,3 +260,18 @@ def test_the_compiled_step_calls_no_python_while_it_runs():
     finally:
         sys.setprofile(None)
     assert python_calls and not [f for f in python_calls if "numba" in f], python_calls
+
+
+def test_without_a_writable_cache_the_kernel_still_compiles(monkeypatch):
+    import numba.core.caching
+
+    def no_locator(self, py_func):
+        raise RuntimeError(f"cannot cache function {py_func.__name__!r}: no locator available")
+
+    monkeypatch.setattr(numba.core.caching.FunctionCache, "__init__", no_locator)
+
+    def twice(x):
+        return 2.0 * x
+
+    compiled = kernel._jit(twice)
+    assert compiled(1.5) == 3.0 and compiled.signatures
