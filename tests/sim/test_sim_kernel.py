@@ -10,6 +10,8 @@ from dataclasses import fields
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 
 from sim import backend, kernel
 from sim.errors import ConfigError
@@ -275,3 +277,67 @@ def test_without_a_writable_cache_the_kernel_still_compiles(monkeypatch):
 
     compiled = kernel._jit(twice)
     assert compiled(1.5) == 3.0 and compiled.signatures
+
+
+# Random scenarios over the whole parameter space: both backends, step by step, from the same states.
+
+
+@st.composite
+def _scenarios(draw):
+    radius = draw(st.floats(0.012, 0.06))
+    dt = draw(st.sampled_from([0.005, 0.01, 0.02]))
+    values = {
+        "name": "random",
+        "dt": dt,
+        "duration": dt * draw(st.integers(150, 400)),
+        "gravity": draw(st.booleans()),
+        "rotation": draw(st.sampled_from(["aim", "paper"])),
+        "ground": draw(st.sampled_from(["support", "paper"])),
+        "object.radius": radius,
+        "object.mass": draw(st.floats(0.05, 3.0)),
+        "object.position": [
+            draw(st.floats(-0.15, 0.15)),
+            radius + draw(st.sampled_from([0.0, 0.0, 0.03])),
+            draw(st.floats(-0.3, 0.4)),
+        ],
+        "hand.start_rotation": [draw(st.floats(-0.5, 0.5)) for _ in range(3)],
+        "hand.finger_rate": draw(st.floats(0.5, 20.0)),
+        "hand.aim_rate": draw(st.floats(0.5, 6.0)),
+        "hand.lift_force": draw(st.floats(1.0, 30.0)),
+        "ground_spring.friction": draw(st.floats(0.0, 1.0)),
+    }
+    if draw(st.booleans()):
+        values["hand.carry_to"] = [draw(st.floats(-0.2, 0.2)), 0.25, draw(st.floats(0.0, 0.3))]
+    if draw(st.booleans()):
+        values["release_at"] = dt * draw(st.integers(50, 400))
+    try:
+        sc = with_overrides(load_scenario("default"), values)
+        build_model(sc)  # the object may start inside the hand
+    except ConfigError:
+        assume(False)
+    return sc
+
+
+PHASES_REACHED: set[int] = set()  # the last phase of each random scenario (see the test below)
+
+
+@settings(
+    max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.filter_too_much]
+)
+@given(sc=_scenarios())
+def test_random_scenarios_agree_step_by_step(sc):
+    model = build_model(sc)
+    s = initial_state(model)
+    for i in range(sc.steps):
+        new = step_numpy(model, s)
+        _assert_same(kernel.step(model, s), new, f"step {i + 1}")
+        s = new
+    PHASES_REACHED.add(int(s.phase[0]))
+
+
+def test_random_scenarios_reached_every_phase():
+    """The random scenarios above ended in approach, close, lift, carry and release between them (so
+    the comparison covered every phase); runs after them, in file order."""
+    if not PHASES_REACHED:
+        pytest.skip("run together with test_random_scenarios_agree_step_by_step")
+    assert len(PHASES_REACHED) >= 4, PHASES_REACHED
