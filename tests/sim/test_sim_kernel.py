@@ -10,8 +10,6 @@ from dataclasses import fields
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
-from hypothesis import strategies as st
 
 from sim import backend, kernel
 from sim.errors import ConfigError
@@ -282,62 +280,56 @@ def test_without_a_writable_cache_the_kernel_still_compiles(monkeypatch):
 # Random scenarios over the whole parameter space: both backends, step by step, from the same states.
 
 
-@st.composite
-def _scenarios(draw):
-    radius = draw(st.floats(0.012, 0.06))
-    dt = draw(st.sampled_from([0.005, 0.01, 0.02]))
-    values = {
-        "name": "random",
-        "dt": dt,
-        "duration": dt * draw(st.integers(150, 400)),
-        "gravity": draw(st.booleans()),
-        "rotation": draw(st.sampled_from(["aim", "paper"])),
-        "ground": draw(st.sampled_from(["support", "paper"])),
-        "object.radius": radius,
-        "object.mass": draw(st.floats(0.05, 3.0)),
-        "object.position": [
-            draw(st.floats(-0.15, 0.15)),
-            radius + draw(st.sampled_from([0.0, 0.0, 0.03])),
-            draw(st.floats(-0.3, 0.4)),
-        ],
-        "hand.start_rotation": [draw(st.floats(-0.5, 0.5)) for _ in range(3)],
-        "hand.finger_rate": draw(st.floats(0.5, 20.0)),
-        "hand.aim_rate": draw(st.floats(0.5, 6.0)),
-        "hand.lift_force": draw(st.floats(1.0, 30.0)),
-        "ground_spring.friction": draw(st.floats(0.0, 1.0)),
-    }
-    if draw(st.booleans()):
-        values["hand.carry_to"] = [draw(st.floats(-0.2, 0.2)), 0.25, draw(st.floats(0.0, 0.3))]
-    if draw(st.booleans()):
-        values["release_at"] = dt * draw(st.integers(50, 400))
-    try:
-        sc = with_overrides(load_scenario("default"), values)
-        build_model(sc)  # the object may start inside the hand
-    except ConfigError:
-        assume(False)
-    return sc
+def _random_scenarios(n: int, seed: int) -> list:
+    """``n`` valid random variations of the default scenario (a fixed seed: the same every run)."""
+    rng = np.random.default_rng(seed)
+    base = load_scenario("default")
+    out = []
+    while len(out) < n:
+        radius = rng.uniform(0.012, 0.06)
+        dt = float(rng.choice([0.005, 0.01, 0.02]))
+        ahead = rng.uniform() < 0.8  # mostly in reach ahead of the palm, so the grasp goes on
+        values = {
+            "name": f"random#{len(out)}",
+            "dt": dt,
+            "duration": float(rng.uniform(2.5, 4.0)),
+            "gravity": bool(rng.uniform() < 0.8),
+            "rotation": str(rng.choice(["aim", "paper"])),
+            "ground": str(rng.choice(["support", "paper"])),
+            "object.radius": radius,
+            "object.mass": rng.uniform(0.05, 3.0),
+            "object.position": [
+                rng.uniform(-0.08, 0.08) if ahead else rng.uniform(-0.2, 0.2),
+                radius + float(rng.choice([0.0, 0.0, 0.03])),
+                rng.uniform(0.2, 0.35) if ahead else rng.uniform(-0.3, 0.4),
+            ],
+            "hand.start_rotation": list(rng.uniform(-0.4, 0.4, 3)),
+            "hand.finger_rate": rng.uniform(0.5, 20.0),
+            "hand.aim_rate": rng.uniform(0.5, 6.0),
+            "hand.lift_force": rng.uniform(1.0, 30.0),
+            "ground_spring.friction": rng.uniform(0.0, 1.0),
+        }
+        if rng.uniform() < 0.5:
+            values["hand.carry_to"] = [rng.uniform(-0.2, 0.2), 0.25, rng.uniform(0.0, 0.3)]
+        if rng.uniform() < 0.5:
+            values["release_at"] = rng.uniform(1.0, 3.0)
+        try:
+            sc = with_overrides(base, values)
+            build_model(sc)  # the object may start inside the hand
+        except ConfigError:
+            continue
+        out.append(sc)
+    return out
 
 
-PHASES_REACHED: set[int] = set()  # the last phase of each random scenario (see the test below)
-
-
-@settings(
-    max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.filter_too_much]
-)
-@given(sc=_scenarios())
-def test_random_scenarios_agree_step_by_step(sc):
-    model = build_model(sc)
-    s = initial_state(model)
-    for i in range(sc.steps):
-        new = step_numpy(model, s)
-        _assert_same(kernel.step(model, s), new, f"step {i + 1}")
-        s = new
-    PHASES_REACHED.add(int(s.phase[0]))
-
-
-def test_random_scenarios_reached_every_phase():
-    """The random scenarios above ended in approach, close, lift, carry and release between them (so
-    the comparison covered every phase); runs after them, in file order."""
-    if not PHASES_REACHED:
-        pytest.skip("run together with test_random_scenarios_agree_step_by_step")
-    assert len(PHASES_REACHED) >= 4, PHASES_REACHED
+def test_random_scenarios_agree_step_by_step():
+    phases = set()
+    for sc in _random_scenarios(12, seed=1):
+        model = build_model(sc)
+        s = initial_state(model)
+        for i in range(sc.steps):
+            new = step_numpy(model, s)
+            _assert_same(kernel.step(model, s), new, f"{sc.name} {sc.flat()} step {i + 1}")
+            s = new
+            phases.add(int(s.phase[0]))
+    assert phases == set(range(5)), phases  # between them, every phase was compared
