@@ -205,14 +205,7 @@ class Emulator:
             self._stopping = True
             self._wake()
             thread.join(timeout=5.0)
-        for name in ("_master", "_slave", "_wake_r", "_wake_w"):
-            fd = getattr(self, name)
-            if fd >= 0:
-                try:
-                    os.close(fd)
-                except OSError:
-                    pass
-                setattr(self, name, -1)
+        self._close_fds("_master", "_slave", "_wake_r", "_wake_w")
 
     def __enter__(self) -> Emulator:
         if self._thread is None:
@@ -379,7 +372,12 @@ class Emulator:
                     servo.trigger(e.kind)
 
     def _do_vanish(self) -> None:
-        for name in ("_master", "_slave"):
+        self._close_fds("_master", "_slave")
+        self.vanished = True
+
+    def _close_fds(self, *names: str) -> None:
+        """Close the file descriptors held in these attributes (once: each is set to -1)."""
+        for name in names:
             fd = getattr(self, name)
             if fd >= 0:
                 try:
@@ -387,7 +385,6 @@ class Emulator:
                 except OSError:
                     pass
                 setattr(self, name, -1)
-        self.vanished = True
 
     def _serve(self, packet: Instruction, arrival: float, real_arrival: float) -> None:
         self.counters["packets"] += 1
