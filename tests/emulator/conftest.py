@@ -44,17 +44,14 @@ def emulator():
         emu.stop()
 
 
-@pytest.fixture
-def dxl_port():
-    """``dxl_port(path, baud=1_000_000)`` -> an open dynamixel_sdk PortHandler, closed at teardown."""
-    from dynamixel_sdk import PortHandler
-
+def _port_opener(port_handler_class, set_baud: bool):
+    """Yield ``open_(path[, baud])`` -> an open SDK PortHandler; every one opened is closed afterwards."""
     ports = []
 
     def open_(path: str, baud: int = 1_000_000):
-        ph = PortHandler(path)
+        ph = port_handler_class(path)
         assert ph.openPort()
-        if baud != 1_000_000:
+        if set_baud and baud != 1_000_000:
             assert ph.setBaudRate(baud)
         ports.append(ph)
         return ph
@@ -68,21 +65,16 @@ def dxl_port():
 
 
 @pytest.fixture
+def dxl_port():
+    """``dxl_port(path, baud=1_000_000)`` -> an open dynamixel_sdk PortHandler, closed at teardown."""
+    from dynamixel_sdk import PortHandler
+
+    yield from _port_opener(PortHandler, set_baud=True)
+
+
+@pytest.fixture
 def scs_port():
     """``scs_port(path)`` -> an open scservo_sdk PortHandler, closed at teardown."""
     from scservo_sdk import PortHandler
 
-    ports = []
-
-    def open_(path: str):
-        ph = PortHandler(path)
-        assert ph.openPort()
-        ports.append(ph)
-        return ph
-
-    yield open_
-    for ph in ports:
-        try:
-            ph.closePort()
-        except Exception:
-            pass
+    yield from _port_opener(PortHandler, set_baud=False)

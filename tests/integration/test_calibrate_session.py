@@ -107,6 +107,25 @@ def pinky(h):
     h.move(5, 505, 3690, 600)
 
 
+def _session_factory(hand, h, lines: list[str]):
+    """``session(*actions, **kw)`` -> a CalibrationSession on ``hand``'s buses whose key presses are
+    ``actions`` (played on the emulated hand ``h``) and whose output goes to ``lines``."""
+
+    def session(*actions, **kw):
+        s = CalibrationSession(
+            hand,
+            {b: bus_for(hand, b) for b in hand.buses},
+            read_line=keys(h, *actions),
+            write=lines.append,
+            interval_s=0.002,
+            **kw,
+        )
+        h.session = s
+        return s
+
+    return session
+
+
 @pytest.fixture
 def tendon(tmp_path):
     """A copy of tendon5 (with its comments), an emulator of it at the zero pose, and the session."""
@@ -121,22 +140,8 @@ def tendon(tmp_path):
             emu.servo(sid).set_reg("torque_enable", 1)  # the session turns torque off
         h = Hand(emu)
         h.where.update(ZERO_POSE)
-        hand = hand.with_port(emu.port)
-
-        def session(*actions, **kw):
-            s = CalibrationSession(
-                hand,
-                {b: bus_for(hand, b) for b in hand.buses},
-                read_line=keys(h, *actions),
-                write=lines.append,
-                interval_s=0.002,
-                **kw,
-            )
-            h.session = s
-            return s
-
         lines: list[str] = []
-        yield path, emu, session, lines
+        yield path, emu, _session_factory(hand.with_port(emu.port), h, lines), lines
 
 
 def test_tendon_hand_calibrated_across_the_seam(tendon):
@@ -296,22 +301,8 @@ def dxl(tmp_path):
             h.place(s.id, 2048)
             emu.servo(s.id).set_reg("goal_position", 2048)  # left powered, holding the pose:
             emu.servo(s.id).set_reg("torque_enable", 1)  # the session turns torque off
-        hand = hand.with_port(emu.port)
         lines: list[str] = []
-
-        def session(*actions, **kw):
-            s = CalibrationSession(
-                hand,
-                {b: bus_for(hand, b) for b in hand.buses},
-                read_line=keys(h, *actions),
-                write=lines.append,
-                interval_s=0.002,
-                **kw,
-            )
-            h.session = s
-            return s
-
-        yield path, emu, session, lines
+        yield path, emu, _session_factory(hand.with_port(emu.port), h, lines), lines
 
 
 def test_steps_per_finger_and_per_servo():
