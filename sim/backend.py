@@ -34,7 +34,11 @@ def resolve(name: str | None = None) -> str:
     if chosen == "auto":
         return "compiled" if kernel.available() else "numpy"
     if chosen == "compiled" and not kernel.available():
-        raise ConfigError("the compiled backend needs numba, which cannot be imported here", key=ENV)
+        raise ConfigError(
+            "the compiled backend needs numba, which cannot be imported here "
+            "(pip install numba, or set it to numpy or auto)",
+            key=ENV,
+        )
     return chosen
 
 
