@@ -69,7 +69,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from sim.errors import ConfigError
+from sim.infra.errors import ConfigError
 from sim.names import FINGERS, finger_joints
 
 from .buses.base import Bus

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from types import ModuleType
 
 from sim import __version__
-from sim.errors import ConfigError
+from sim.infra.errors import ConfigError
 
 from . import commands
 from .errors import BridgeError, PortError, SafetyError

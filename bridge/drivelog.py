@@ -10,7 +10,7 @@ Columns, in order:
   slot), ``event`` (empty, or what happened: a limit clamp, a fault, the stop reason).
 
 The sidecar ``.meta.json`` holds the hand file's text and sha256, the scenario, the buses and the
-version. Rows are flushed as written (``sim.csvlog``), so a killed run leaves a readable log.
+version. Rows are flushed as written (``sim.infra.csvlog``), so a killed run leaves a readable log.
 
 ``read_targets`` reads the joint targets back for ``replay`` — from a drive log (``q.<joint>``) or a
 simulation trajectory (bare joint names) — and rejects, before anything is sent, a log with missing
@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 
 from sim import __version__
-from sim.csvlog import CsvLogWriter, read_csv_log
-from sim.errors import ConfigError
+from sim.infra.csvlog import CsvLogWriter, read_csv_log
+from sim.infra.errors import ConfigError
 from sim.names import JOINTS
 
 from .errors import LogFormatError

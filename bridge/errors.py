@@ -6,7 +6,7 @@ Messages name what a user needs to act: the servo ID *and* its joint, the value,
 
 from __future__ import annotations
 
-from sim.errors import ConfigError
+from sim.infra.errors import ConfigError
 
 
 class BridgeError(Exception):

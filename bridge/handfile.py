@@ -89,10 +89,10 @@ from typing import Any
 
 import numpy as np
 
-from sim.errors import ConfigError
+from sim.infra.errors import ConfigError
+from sim.infra.paths import resolve_config
+from sim.infra.yamlio import Locations, parse_yaml
 from sim.names import FINGERS, JOINT_INDEX, JOINTS, PALM_JOINTS, finger_joints
-from sim.paths import resolve_config
-from sim.yamlio import Locations, parse_yaml
 
 from .errors import HandFileError
 from .servo_models import MODELS, PROTOCOLS, ServoModel

@@ -15,7 +15,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 
-from .errors import ConfigError
+from .infra.errors import ConfigError
 
 ENV = "GRASPBRIDGE_SIM_BACKEND"
 NAMES: tuple[str, ...] = ("auto", "compiled", "numpy")

@@ -29,10 +29,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError, MultipleConfigError
+from .infra.errors import ConfigError, MultipleConfigError
+from .infra.paths import resolve_config
+from .infra.yamlio import Locations, load_yaml
 from .names import FINGER_JOINTS, FINGERS, PHALANGES, finger_phalanges
-from .paths import resolve_config
-from .yamlio import Locations, load_yaml
 
 
 def euler_matrix(rx: float, ry: float, rz: float) -> np.ndarray:

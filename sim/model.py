@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError
 from .geometry import HandGeometry, load_geometry
+from .infra.errors import ConfigError
+from .infra.paths import resolve_config
 from .kinematics import ABDUCTION_INDEX, euler_to_matrix, finger_frames, slot_flexion
 from .names import HAND_PARTICLES, OBJECT_INDEX, PARTICLES
-from .paths import resolve_config
 from .scenario import Scenario
 
 GRAVITY = 9.8  # m/s², along −y

@@ -7,7 +7,7 @@ called after every step with the whole batch's new state (not for the initial st
 (initial state first) is kept in memory.
 
 Memory: ``simulate`` does not touch the process's allocator; a caller running big batches may call
-``sim.memory.keep_freed_memory()`` first (the benchmark and ``graspbridge sweep`` do).
+``sim.infra.memory.keep_freed_memory()`` first (the benchmark and ``graspbridge sweep`` do).
 """
 
 from __future__ import annotations

@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ConfigError, MultipleConfigError
-from .paths import resolve_config
-from .yamlio import Locations, load_yaml, parse_override
+from .infra.errors import ConfigError, MultipleConfigError
+from .infra.paths import resolve_config
+from .infra.yamlio import Locations, load_yaml, parse_override
 
 Vec3 = tuple[float, float, float]
 

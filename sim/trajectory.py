@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from .csvlog import CsvLogWriter
+from .infra.csvlog import CsvLogWriter
 from .names import JOINTS, PARTICLES, PHASES
 from .scenario import Scenario
 

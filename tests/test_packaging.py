@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from sim.paths import config_dir, resolve_config
+from sim.infra.paths import config_dir, resolve_config
 
 tomllib = pytest.importorskip("tomllib")
 

@@ -24,7 +24,7 @@ the compiled backend (the default; on numpy when only numpy is measured): 20,000
 ``targets`` (backend, target, value and met for ``single`` and ``batch``); ``ratios`` (compiled/numpy:
 ``single``, ``step_only``, ``batch``; only when both ran). ``--profile`` prints where one
 single-scenario ``simulate`` spends its time, per backend (to stderr with ``--json``). The benchmark
-first asks glibc to keep freed memory for reuse (``sim.memory.keep_freed_memory``, as ``graspbridge
+first asks glibc to keep freed memory for reuse (``sim.infra.memory.keep_freed_memory``, as ``graspbridge
 sweep`` does); ``--no-mallopt`` measures without it. Everything runs on one core (thread counts of
 the numeric libraries and numba are set to 1 before they load).
 """
@@ -56,8 +56,8 @@ from pathlib import Path  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from sim.backend import resolve, step_function  # noqa: E402
-from sim.errors import ConfigError  # noqa: E402
-from sim.memory import keep_freed_memory  # noqa: E402
+from sim.infra.errors import ConfigError  # noqa: E402
+from sim.infra.memory import keep_freed_memory  # noqa: E402
 from sim.model import build_model  # noqa: E402
 from sim.run import simulate  # noqa: E402
 from sim.scenario import Scenario, load_scenario, with_overrides  # noqa: E402

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from sim.errors import ConfigError
+from sim.infra.errors import ConfigError
 
 
 def prepare_simulation() -> None:

@@ -62,7 +62,7 @@ def _write(text: str) -> None:
 def run(args: argparse.Namespace) -> int:
     from bridge.calibrate_session import CalibrationAbortedError, CalibrationSession
     from bridge.drive import bus_for
-    from sim.errors import ConfigError
+    from sim.infra.errors import ConfigError
 
     hand = _shared.load_hand_with_port(args)
     output = args.output

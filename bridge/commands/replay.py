@@ -23,7 +23,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from bridge.drivelog import read_targets
     from bridge.sources import ReplaySource
-    from sim.errors import ConfigError
+    from sim.infra.errors import ConfigError
 
     if args.mock and args.port:
         raise ConfigError("use either --port or --mock, not both", where="replay")

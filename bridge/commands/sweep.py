@@ -54,7 +54,7 @@ def split_values(text: str) -> list[str]:
 
 
 def parse_grid(items: list[str]) -> list[tuple[str, list[Any]]]:
-    from sim.errors import ConfigError
+    from sim.infra.errors import ConfigError
 
     grid = []
     for item in items:
@@ -70,8 +70,8 @@ def parse_grid(items: list[str]) -> list[tuple[str, list[Any]]]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from sim.errors import ConfigError
-    from sim.memory import keep_freed_memory
+    from sim.infra.errors import ConfigError
+    from sim.infra.memory import keep_freed_memory
     from sim.run import simulate
     from sim.scenario import load_scenario, with_overrides
 

@@ -31,7 +31,7 @@ import time
 import tty
 from collections.abc import Callable, Sequence
 
-from sim.errors import ConfigError
+from sim.infra.errors import ConfigError
 
 from ..errors import BridgeError
 from ..servo_models import MODELS

@@ -29,7 +29,7 @@ import re
 from dataclasses import dataclass, field
 from typing import Literal
 
-from sim.errors import ConfigError
+from sim.infra.errors import ConfigError
 
 from ..errors import BridgeError
 

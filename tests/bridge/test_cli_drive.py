@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from bridge.cli import main
-from sim.csvlog import read_csv_log
+from sim.infra.csvlog import read_csv_log
+from sim.infra.paths import config_dir
 from sim.names import JOINTS
-from sim.paths import config_dir
 
 ROOT = Path(__file__).resolve().parents[2]
 HANDS = sorted(p.stem for p in (config_dir() / "hands").glob("*.yaml"))

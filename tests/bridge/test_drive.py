@@ -13,7 +13,7 @@ from bridge.guard import StopRequested
 from bridge.handfile import load_hand
 from bridge.jointmap import JointMap
 from bridge.sources import ReplaySource, Target, TargetSource
-from sim.csvlog import read_csv_log
+from sim.infra.csvlog import read_csv_log
 from sim.names import JOINT_INDEX, JOINTS
 
 DT = 0.01

@@ -7,7 +7,7 @@ import pytest
 
 from bridge.drivelog import CycleRecord, DriveLogWriter, columns, read_targets
 from bridge.errors import LogFormatError
-from sim.csvlog import read_csv_log
+from sim.infra.csvlog import read_csv_log
 from sim.names import JOINTS
 
 IDS = [1, 2, 7]

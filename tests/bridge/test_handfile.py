@@ -15,9 +15,9 @@ from bridge.handfile import (
     load_hand,
     parse_hand,
 )
-from sim.errors import ConfigError
+from sim.infra.errors import ConfigError
+from sim.infra.paths import config_dir
 from sim.names import FINGER_JOINTS, JOINTS, PALM_JOINTS
-from sim.paths import config_dir
 
 SHIPPED = ("sim25", "mock25", "differential8", "tendon5")
 

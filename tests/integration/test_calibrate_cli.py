@@ -19,7 +19,7 @@ import pytest
 from bridge.cli import main
 from bridge.emulator import Emulator
 from bridge.handfile import load_hand
-from sim.paths import config_dir
+from sim.infra.paths import config_dir
 
 ROOT = Path(__file__).resolve().parents[2]
 RPT = 2 * math.pi / 4096

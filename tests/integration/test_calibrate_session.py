@@ -16,7 +16,7 @@ from bridge.calibrate_session import CalibrationAbortedError, CalibrationSession
 from bridge.drive import bus_for
 from bridge.emulator import Emulator
 from bridge.handfile import load_hand, parse_hand
-from sim.paths import config_dir
+from sim.infra.paths import config_dir
 
 RPT = 2 * math.pi / 4096  # rad per tick, XL330 / STS3215
 MARGIN = 11  # ticks: 1 degree on a 4096-tick encoder

@@ -28,7 +28,7 @@ from bridge.emulator import Emulator
 from bridge.handfile import Hand, load_hand, parse_hand
 from bridge.sources import ReplaySource, Target, TargetSource
 from bridge.wire.sizes import sync_read_bytes, sync_write_bytes
-from sim.csvlog import read_csv_log
+from sim.infra.csvlog import read_csv_log
 from sim.names import JOINT_INDEX, JOINTS
 
 DT = 0.01

@@ -23,7 +23,7 @@ import pytest
 from bridge.cli import main
 from bridge.emulator import Emulator
 from bridge.handfile import load_hand
-from sim.csvlog import read_csv_log
+from sim.infra.csvlog import read_csv_log
 
 ROOT = Path(__file__).resolve().parents[2]
 HAND = "tendon5"  # 5 Feetech STS3215 on one bus

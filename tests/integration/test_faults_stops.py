@@ -18,7 +18,7 @@ import pytest
 from bridge.cli import main
 from bridge.emulator import Emulator
 from bridge.handfile import load_hand
-from sim.csvlog import read_csv_log
+from sim.infra.csvlog import read_csv_log
 
 # Five XL330 on one Protocol 2.0 bus: the index finger and two middle-finger joints.
 DXL5 = (Path(__file__).parent / "dxl5.yaml").read_text()

@@ -5,7 +5,7 @@ import itertools
 import json
 
 from bridge.cli import main
-from sim.csvlog import read_csv_log
+from sim.infra.csvlog import read_csv_log
 from sim.names import JOINTS, PARTICLES
 from sim.trajectory import COLUMNS
 

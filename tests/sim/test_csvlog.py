@@ -5,8 +5,8 @@ import math
 
 import pytest
 
-from sim.csvlog import CsvLogWriter, read_csv_log, sidecar_path
-from sim.errors import ConfigError
+from sim.infra.csvlog import CsvLogWriter, read_csv_log, sidecar_path
+from sim.infra.errors import ConfigError
 
 
 def test_round_trip_is_exact(tmp_path):

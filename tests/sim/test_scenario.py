@@ -4,11 +4,11 @@ import math
 
 import pytest
 
-from sim.errors import ConfigError
-from sim.paths import config_dir
+from sim.infra.errors import ConfigError
+from sim.infra.paths import config_dir
+from sim.infra.yamlio import parse_yaml
 from sim.run import simulate
 from sim.scenario import SCHEMA, load_scenario, with_overrides
-from sim.yamlio import parse_yaml
 
 SHIPPED = sorted(p.stem for p in (config_dir() / "scenarios").glob("*.yaml"))
 

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from sim import backend, kernel
-from sim.errors import ConfigError
+from sim.infra.errors import ConfigError
+from sim.infra.paths import config_dir
 from sim.model import build_model
-from sim.paths import config_dir
 from sim.run import simulate
 from sim.scenario import load_scenario, with_overrides
 from sim.state import State, initial_state

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sim.errors import ConfigError
 from sim.geometry import load_geometry
+from sim.infra.errors import ConfigError
 from sim.kinematics import (
     FINGER_Q0,
     euler_to_matrix,

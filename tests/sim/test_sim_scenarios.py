@@ -4,8 +4,8 @@ import json
 
 import pytest
 
+from sim.infra.paths import config_dir
 from sim.metrics import THRESHOLDS, metrics_table
-from sim.paths import config_dir
 from sim.run import simulate
 from sim.scenario import load_scenario
 

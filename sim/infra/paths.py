@@ -11,7 +11,7 @@ from pathlib import Path
 
 def config_dir() -> Path:
     """The directory holding ``scenarios/``, ``hands/`` and ``geometry/``."""
-    here = Path(__file__).resolve().parent.parent / "config"
+    here = Path(__file__).resolve().parents[2] / "config"
     if (here / "scenarios").is_dir():
         return here
     from importlib.resources import files  # installed as a wheel
