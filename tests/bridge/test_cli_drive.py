@@ -54,6 +54,7 @@ def test_replay_of_a_dry_run_log_on_mock(tmp_path):
     assert len(read_csv_log(again).rows) > 0
 
 
+@pytest.mark.slow  # ~7 s: simulates the whole default grasp, then replays every step of it on sim25
 def test_replay_of_a_simulation_trajectory(tmp_path):
     traj = tmp_path / "traj.csv"
     assert main(["simulate", "--log", str(traj)]) == 0

@@ -146,7 +146,7 @@ def scripted_drive(tmp_path, hand: Hand, faults: str, cycles: int, *, timeout_s:
     return Run(result, emu, bus)
 
 
-@pytest.mark.slow  # ~15 s each: each fault costs a reply timeout, then a quiet line for two
+@pytest.mark.slow  # 20-25 s each: each fault costs a reply timeout, then a quiet line for two
 @pytest.mark.parametrize("hand_name", ["dxl5", "tendon5"])
 def test_lossy_link_drive_completes_without_stale_values_or_bad_goals(tmp_path, hand_name):
     """1 % dropped and 1 % corrupted replies over 2000 cycles."""
