@@ -91,7 +91,7 @@ import numpy as np
 
 from sim.infra.errors import ConfigError
 from sim.infra.paths import resolve_config
-from sim.infra.yamlio import Locations, parse_yaml
+from sim.infra.yamlio import Locations, decode_text, parse_yaml, read_config_bytes
 from sim.names import FINGERS, JOINT_INDEX, JOINTS, PALM_JOINTS, finger_joints
 
 from .errors import HandFileError
@@ -278,13 +278,10 @@ def load_hand(path_or_name: str | Path) -> Hand:
     """
     path = resolve_config(path_or_name, "hands")
     try:
-        raw = path.read_bytes()
-    except OSError as err:
-        raise HandFileError(f"cannot read hand file: {err.strerror or err}", where=str(path)) from err
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as err:
-        raise HandFileError(f"not UTF-8 text: {err}", where=str(path)) from err
+        raw = read_config_bytes(path, "hand file")
+        text = decode_text(raw, str(path))
+    except ConfigError as err:
+        raise HandFileError(str(err)) from None
     return parse_hand(text, str(path), sha256=hashlib.sha256(raw).hexdigest())
 
 

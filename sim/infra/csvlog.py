@@ -14,13 +14,13 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from .errors import ConfigError
+from .errors import ConfigError, OutputError
+from .paths import check_output, open_output, write_text_atomic
 
 
 def sidecar_path(path: str | Path) -> Path:
@@ -30,12 +30,10 @@ def sidecar_path(path: str | Path) -> Path:
     return stem.with_name(stem.name + ".meta.json")
 
 
-def write_json_atomic(path: str | Path, data: Mapping[str, Any]) -> None:
-    """Write JSON to a temporary file beside ``path``, then rename it into place."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+def write_json_atomic(path: str | Path, data: Mapping[str, Any], *, what: str = "sidecar") -> None:
+    """Write JSON to a temporary file beside ``path``, then rename it into place (``OutputError`` if
+    it cannot be written)."""
+    write_text_atomic(path, json.dumps(data, indent=2, sort_keys=False) + "\n", what=what)
 
 
 def _cell(value: Any) -> str:
@@ -49,43 +47,141 @@ def _cell(value: Any) -> str:
 
 
 class CsvLogWriter:
-    """Writes a header, then one flushed row per ``write(row)``; the sidecar is written on open and
-    rewritten (with ``meta_on_close`` merged in) on close. A context manager; ``close()`` is idempotent.
+    """Writes a header, then one flushed row per ``write(row)``; the sidecar is written when the file
+    is created and rewritten (with ``meta_on_close`` merged in) on close. A context manager;
+    ``close()`` is idempotent.
+
+    The path is checked when the writer is made (``sim.infra.paths.check_output``: no directory,
+    device, missing folder, input of the run -- ``inputs`` -- or, without ``force``, existing file or
+    sidecar), so a bad path fails before any work. With ``lazy`` the file and its sidecar are created
+    only by the first ``write`` (a run that never started leaves nothing behind); ``unique`` takes the
+    next free name (``run-2.csv``, ``run-3.csv`` ...) if another run created the file in the meantime
+    (for default names). A failed write (disk full, file too large) raises ``OutputError``, naming the
+    rows already on disk, which stay readable.
     """
 
-    def __init__(self, path: str | Path, columns: Sequence[str], meta: Mapping[str, Any]):
+    def __init__(
+        self,
+        path: str | Path,
+        columns: Sequence[str],
+        meta: Mapping[str, Any],
+        *,
+        force: bool = False,
+        inputs: Iterable[str | Path] = (),
+        lazy: bool = False,
+        unique: bool = False,
+        what: str = "log",
+    ):
         self.path = Path(path)
         self.columns = list(columns)
         self.meta: dict[str, Any] = dict(meta)
-        self.rows = 0
-        self._file: TextIO | None = None
-        if self.path.parent and not self.path.parent.exists():
-            raise ConfigError("directory does not exist", where=str(self.path))
         self.meta.setdefault("columns", self.columns)
-        write_json_atomic(sidecar_path(self.path), self.meta)
-        file = self.path.open("w", encoding="utf-8", newline="")
-        self._writer = csv.writer(file, lineterminator="\n")
-        self._writer.writerow(self.columns)
-        file.flush()
-        self._file = file  # set last: a failed constructor leaves nothing to close
+        self.rows = 0
+        self.what = what
+        self.force = force
+        self.unique = unique
+        self.failed: OutputError | None = None
+        self._file: TextIO | None = None
+        self._closed = False
+        self._made = False
+        if not unique:
+            check_output(
+                self.path, what=what, force=force, inputs=inputs, companions=[sidecar_path(self.path)]
+            )
+        if not lazy:
+            self._create()
+
+    @property
+    def created(self) -> bool:
+        """Whether the file exists yet (a lazy writer creates it on its first row)."""
+        return self._made
+
+    def _create(self) -> None:
+        stem, n = self.path, 1
+        while True:
+            try:
+                if self.unique:
+                    self.path.parent.mkdir(parents=True, exist_ok=True)
+                    if sidecar_path(self.path).exists():
+                        raise FileExistsError(self.path)
+                file = open_output(self.path, force=self.force, what=self.what)
+                break
+            except FileExistsError:
+                if not self.unique or n >= 1000:
+                    raise OutputError(
+                        f"the {self.what} already exists: pass --force to overwrite it, or choose another "
+                        "path",
+                        where=str(self.path),
+                    ) from None
+                n += 1
+                self.path = stem.with_name(f"{stem.stem}-{n}{stem.suffix}")
+            except OSError as err:
+                raise OutputError(
+                    f"cannot create the {self.what}: {err.strerror or err}", where=str(self.path)
+                ) from None
+        try:
+            write_json_atomic(sidecar_path(self.path), self.meta, what=f"{self.what} sidecar")
+            self._writer = csv.writer(file, lineterminator="\n")
+            self._writer.writerow(self.columns)
+            file.flush()
+        except BaseException as err:
+            try:
+                file.close()
+            except OSError:
+                pass
+            if isinstance(err, OSError):
+                raise self._failure(err) from None
+            raise
+        self._file = file  # set last: a failed creation leaves nothing to close
+        self._made = True
+
+    def _failure(self, err: OSError) -> OutputError:
+        kept = f"the {self.rows} rows written before it are kept" if self.rows else "no row was written"
+        self.failed = OutputError(
+            f"cannot write the {self.what}: {err.strerror or err} ({kept})", where=str(self.path)
+        )
+        return self.failed
 
     def write(self, row: Sequence[Any]) -> None:
-        if self._file is None:
+        if self.failed is not None:
+            raise self.failed
+        if self._closed:
             raise ValueError(f"log {self.path} is closed")
         if len(row) != len(self.columns):
             raise ValueError(f"row has {len(row)} values, header has {len(self.columns)}")
-        self._writer.writerow([_cell(v) for v in row])
-        self._file.flush()
+        if self._file is None:
+            self._create()
+        assert self._file is not None
+        try:
+            self._writer.writerow([_cell(v) for v in row])
+            self._file.flush()
+        except OSError as err:
+            file, self._file = self._file, None
+            try:
+                file.close()
+            except OSError:
+                pass
+            raise self._failure(err) from None
         self.rows += 1
 
     def close(self, **meta_on_close: Any) -> None:
-        if self._file is None:
+        """Close the file and rewrite the sidecar. Raises ``OutputError`` if that fails, unless a
+        write already failed (that error was raised then)."""
+        if self._closed:
             return
+        self._closed = True
         file, self._file = self._file, None
-        file.close()
-        self.meta.update(meta_on_close)
-        self.meta["rows"] = self.rows
-        write_json_atomic(sidecar_path(self.path), self.meta)
+        if file is None and self.rows == 0:
+            return  # never created (lazy, or the write that created it failed)
+        try:
+            if file is not None:
+                file.close()
+            self.meta.update(meta_on_close)
+            self.meta["rows"] = self.rows
+            write_json_atomic(sidecar_path(self.path), self.meta, what=f"{self.what} sidecar")
+        except (OSError, OutputError) as err:
+            if self.failed is None:
+                raise err if isinstance(err, OutputError) else self._failure(err) from None
 
     def __enter__(self) -> CsvLogWriter:
         return self
@@ -128,14 +224,36 @@ def read_csv_log(path: str | Path, required: Iterable[str] = ()) -> CsvLog:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except OSError as err:
         raise ConfigError(f"cannot read log: {err.strerror or err}", where=str(path)) from err
+    try:
+        text = raw.decode("utf-8-sig")  # a byte-order mark (a spreadsheet's export) is dropped
+    except UnicodeDecodeError as err:
+        line = raw.count(b"\n", 0, err.start) + 1
+        raise ConfigError(
+            f"not UTF-8 text (byte 0x{raw[err.start]:02x} cannot be decoded)", where=f"{path}:{line}"
+        ) from None
+    nul = text.find("\x00")
+    if nul >= 0:
+        line = text.count("\n", 0, nul) + 1
+        raise ConfigError("contains a NUL byte: this is not a CSV log", where=f"{path}:{line}")
     lines = text.splitlines(keepends=True)
     if not lines:
         raise ConfigError("empty log (no header)", where=str(path))
+    try:
+        return _parse_rows(path, text, lines, required)
+    except csv.Error as err:
+        raise ConfigError(f"not a readable CSV log: {err}", where=str(path)) from None
+
+
+def _parse_rows(path: Path, text: str, lines: list[str], required: Iterable[str]) -> CsvLog:
     reader = csv.reader(lines)
     columns = next(reader)
+    seen: set[str] = set()
+    twice = [c for c in columns if c in seen or seen.add(c)]
+    if twice:
+        raise ConfigError(f"column {twice[0]!r} appears more than once in the header", where=f"{path}:1")
     missing = [c for c in required if c not in columns]
     if missing:
         raise ConfigError(f"missing columns: {', '.join(missing)}", where=f"{path}:1")
@@ -153,9 +271,12 @@ def read_csv_log(path: str | Path, required: Iterable[str] = ()) -> CsvLog:
         raise ConfigError(f"row has {len(row)} cells, header has {len(columns)}", where=f"{path}:{n}")
     meta: dict[str, Any] = {}
     side = sidecar_path(path)
-    if side.exists():
+    if side.is_file():
         try:
             meta = json.loads(side.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as err:
+        except (OSError, ValueError, RecursionError) as err:
             warnings.append(f"{side}: unreadable sidecar ({err}); ignored")
+        if not isinstance(meta, dict):
+            warnings.append(f"{side}: the sidecar is not a JSON object; ignored")
+            meta = {}
     return CsvLog(path, columns, rows, meta, warnings)

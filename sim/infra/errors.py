@@ -29,3 +29,9 @@ class MultipleConfigError(ConfigError):
         ValueError.__init__(self, "\n".join(str(e) for e in self.errors))
         self.key = None
         self.where = None
+
+
+class OutputError(ConfigError):
+    """An output file cannot be used: a directory, a missing folder, a device, ``/proc``, an input of
+    the same run, an earlier result that would be overwritten without ``--force`` -- or a write that
+    failed (disk full, file too large). One line naming the path; exit code 2 before work starts."""
