@@ -1,0 +1,266 @@
+#!/usr/bin/env python3
+"""Mutation testing of the safety path, on demand (never in CI): does the suite notice a one-line bug?
+
+    tools/mutate.py                          # every module of the safety path, one after another
+    tools/mutate.py bridge/jointmap.py       # one module, with only its tests (a few minutes)
+    tools/mutate.py --list                   # the modules and the tests each one runs
+
+It runs mutmut 3 (``pip install -e '.[mutation]'``) on a private copy of the repository, never on the
+working tree: the committed tree (``HEAD``; ``--worktree`` for the files as they are now, tracked and
+untracked) is copied to ``.mutation/<module>/`` (git-ignored), and mutmut works in a ``mutants/``
+directory inside that copy. Other people's test runs in the working tree never see a mutated file.
+
+For each module it prints the score -- killed / (killed + not killed), where a timeout counts as
+killed and "no tests" (no selected test reaches the mutated function) as not killed -- and every
+mutant that was not killed, as ``file:line``, its status and the diff. ``--json FILE`` writes the
+same as JSON.
+
+Settings, and why:
+- ``MODULES`` maps each module to the tests that exercise it, so a run is quick; mutmut then runs, for
+  each mutant, only the selected tests that reach the mutated function.
+- ``string.lower``/``string.upper`` mutants are off: they only re-case a literal that the
+  ``string.wrap`` mutant (``"x"`` -> ``"XXxXX"``) already changes, so they add no power, only runs.
+- ``--max-children`` defaults to 1 (the machine is shared); ``PYTHONPATH`` points subprocesses that a
+  test starts (``python -m bridge ...``) at the mutated copy too, so those tests can kill mutants.
+
+To add the simulation's step when its rewrite lands: one line per module in ``MODULES``, e.g.
+``"sim/forces.py": ("tests/sim/test_forces.py",),``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tarfile
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SCRATCH = ROOT / ".mutation"
+
+_GUARD_TESTS = ("tests/bridge/test_guard.py", "tests/bridge/test_safety_mutants.py")
+_BUS_TESTS = (
+    "tests/bridge/test_bus_contract.py",
+    "tests/bridge/test_bus_mock.py",
+    "tests/bridge/test_bus_registry.py",
+    "tests/bridge/test_bus_sdk.py",
+    "tests/bridge/test_bus_emulated.py",
+    "tests/bridge/test_safety_mutants.py",
+)
+_DRIVE_TESTS = (
+    "tests/bridge/test_drive.py",
+    "tests/bridge/test_safety_mutants.py",
+    "tests/integration/test_faults_stops.py",
+)
+
+# module -> the test files that exercise it (paths from the repository root)
+MODULES: dict[str, tuple[str, ...]] = {
+    "bridge/jointmap.py": (
+        "tests/bridge/test_jointmap.py",
+        "tests/bridge/test_drive.py",
+        "tests/bridge/test_safety_mutants.py",
+    ),
+    "bridge/buses/base.py": _BUS_TESTS,
+    "bridge/buses/mock.py": (*_BUS_TESTS, "tests/bridge/test_drive.py"),
+    "bridge/buses/sdkbus.py": _BUS_TESTS,
+    "bridge/buses/dynamixel.py": _BUS_TESTS,
+    "bridge/buses/feetech.py": _BUS_TESTS,
+    "bridge/drive.py": _DRIVE_TESTS,
+    "bridge/guard.py": (*_GUARD_TESTS, "tests/bridge/test_drive.py"),
+    "bridge/handfile.py": (
+        "tests/bridge/test_handfile.py",
+        "tests/bridge/test_handfile_sim.py",
+        "tests/bridge/test_jointmap.py",
+        "tests/bridge/test_safety_mutants.py",
+    ),
+    "bridge/calibration.py": ("tests/bridge/test_calibration.py",),
+    # the simulation's step (issue 16's physics part) goes here when its rewrite lands, e.g.
+    # "sim/forces.py": ("tests/sim/test_forces.py",),
+}
+
+DISABLED_MUTATION_TYPES = ("string.lower", "string.upper")
+KILLED = {"killed", "timeout", "segfault", "caught by type check"}
+
+
+def _copy_tree(dest: Path, *, worktree: bool) -> None:
+    """The repository's files into ``dest``: the committed tree, or the working tree's files."""
+    dest.mkdir(parents=True)
+    if worktree:
+        files = subprocess.run(
+            ["git", "ls-files", "-z", "-co", "--exclude-standard"],
+            cwd=ROOT,
+            check=True,
+            capture_output=True,
+        ).stdout.split(b"\0")
+        for name in filter(None, (f.decode() for f in files)):
+            src = ROOT / name
+            if src.is_file():
+                (dest / name).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(src, dest / name)
+        return
+    with tempfile.TemporaryFile() as archive:
+        subprocess.run(["git", "archive", "--format=tar", "HEAD"], cwd=ROOT, check=True, stdout=archive)
+        archive.seek(0)
+        with tarfile.open(fileobj=archive) as tar:
+            safe = {"filter": "data"} if hasattr(tarfile, "data_filter") else {}
+            tar.extractall(dest, **safe)
+
+
+def _toml_list(items) -> str:
+    return "[" + ", ".join(json.dumps(str(i)) for i in items) + "]"
+
+
+def _configure(copy: Path, module: str, tests: tuple[str, ...]) -> None:
+    """Append mutmut's settings for this one module to the copy's pyproject.toml."""
+    source_root = module.split("/", 1)[0]  # "bridge" or "sim": the package mutmut copies
+    also_copy = sorted({"bridge", "sim", "config"} - {source_root})
+    config = f"""
+[tool.mutmut]
+source_paths = {_toml_list([source_root])}
+only_mutate = {_toml_list([module])}
+also_copy = {_toml_list(also_copy)}
+pytest_add_cli_args_test_selection = {_toml_list(tests)}
+pytest_add_cli_args = ["-p", "no:cacheprovider"]
+disable_mutation_types = {_toml_list(DISABLED_MUTATION_TYPES)}
+use_git_change_detection = false
+"""
+    with open(copy / "pyproject.toml", "a", encoding="utf-8") as f:
+        f.write(config)
+
+
+def _results(copy: Path, module: str) -> dict:
+    """Read mutmut's verdicts for ``module`` from the copy: score, and every mutant not killed."""
+    from mutmut.stats import status_by_exit_code
+
+    meta = json.loads((copy / "mutants" / (module + ".meta")).read_text(encoding="utf-8"))
+    source = (copy / module).read_text(encoding="utf-8").splitlines()
+    counts: dict[str, int] = {}
+    survivors = []
+    for name, code in sorted(meta["exit_code_by_key"].items()):
+        status = status_by_exit_code[code]
+        counts[status] = counts.get(status, 0) + 1
+        if status in KILLED or status == "skipped":
+            continue
+        span = meta.get("source_span_by_key", {}).get(name)
+        line = span[0] if span else None
+        survivors.append(
+            {
+                "mutant": name,
+                "status": status,
+                "where": f"{module}:{line}" if line else module,
+                "line": line,
+                "source": source[line - 1].strip() if line else "",
+                "diff": _diff(copy, name),
+            }
+        )
+    killed = sum(n for s, n in counts.items() if s in KILLED)
+    total = sum(n for s, n in counts.items() if s != "skipped")
+    survivors.sort(key=lambda s: (s["line"] or 0, s["mutant"]))
+    return {
+        "module": module,
+        "mutants": total,
+        "killed": killed,
+        "score": killed / total if total else 1.0,
+        "counts": counts,
+        "survivors": survivors,
+    }
+
+
+def _diff(copy: Path, name: str) -> str:
+    """The changed lines of one mutant (``-`` original, ``+`` mutant), from ``mutmut show``."""
+    out = subprocess.run(
+        [sys.executable, "-m", "mutmut", "show", name], cwd=copy, capture_output=True, text=True
+    ).stdout
+    lines = [line for line in out.splitlines() if line[:1] in "+-" and not line.startswith(("+++", "---"))]
+    return "\n".join(line.rstrip() for line in lines)
+
+
+def run_module(module: str, *, max_children: int, worktree: bool, keep: bool, log) -> dict:
+    tests = MODULES[module]
+    copy = SCRATCH / module.replace("/", "_").removesuffix(".py")
+    if copy.exists():
+        shutil.rmtree(copy)
+    _copy_tree(copy, worktree=worktree)
+    _configure(copy, module, tests)
+    env = dict(os.environ)
+    # subprocesses a test starts import the mutated copy too (mutmut sets MUTANT_UNDER_TEST for them)
+    env["PYTHONPATH"] = os.pathsep.join([str(copy / "mutants"), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    env.pop("GRASPBRIDGE_HW_PORT", None)  # never on hardware
+    with open(copy / "mutmut.log", "w", encoding="utf-8") as out:
+        proc = subprocess.run(
+            [sys.executable, "-m", "mutmut", "run", "--max-children", str(max_children)],
+            cwd=copy,
+            env=env,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+        )
+    if proc.returncode != 0 or not (copy / "mutants" / (module + ".meta")).exists():
+        tail = (copy / "mutmut.log").read_text(encoding="utf-8", errors="replace")[-3000:]
+        raise SystemExit(f"mutmut failed on {module} (exit {proc.returncode}); the end of its log:\n{tail}")
+    result = _results(copy, module)
+    _print(result, log)
+    if not keep:
+        shutil.rmtree(copy, ignore_errors=True)
+    return result
+
+
+def _print(result: dict, log) -> None:
+    c = result["counts"]
+    detail = ", ".join(f"{n} {s}" for s, n in sorted(c.items()))
+    print(
+        f"\n== {result['module']}: {result['score']:.1%} "
+        f"({result['killed']} of {result['mutants']} killed; {detail})",
+        file=log,
+    )
+    for s in result["survivors"]:
+        print(f"{s['where']}: {s['status']}: {s['mutant']}", file=log)
+        for line in s["diff"].splitlines():
+            print(f"    {line}", file=log)
+    log.flush()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n", 1)[0])
+    parser.add_argument("modules", nargs="*", help="modules to mutate (default: all of MODULES)")
+    parser.add_argument("--list", action="store_true", help="list the modules and their tests, and stop")
+    parser.add_argument("--max-children", type=int, default=1, help="parallel mutants (default 1)")
+    parser.add_argument("--worktree", action="store_true", help="copy the working tree, not HEAD")
+    parser.add_argument("--keep", action="store_true", help="keep .mutation/<module>/ for mutmut browse")
+    parser.add_argument("--json", type=Path, help="also write the results to this JSON file")
+    args = parser.parse_args(argv)
+
+    if args.list:
+        for module, tests in MODULES.items():
+            print(f"{module}: {' '.join(tests)}")
+        return 0
+    unknown = [m for m in args.modules if m not in MODULES]
+    if unknown:
+        parser.error(f"not a configured module: {', '.join(unknown)} (choose from {', '.join(MODULES)})")
+    try:
+        import mutmut  # noqa: F401
+    except ImportError:
+        parser.error("mutmut is not installed: pip install -e '.[mutation]'")
+
+    results = []
+    for module in args.modules or list(MODULES):
+        results.append(
+            run_module(
+                module, max_children=args.max_children, worktree=args.worktree, keep=args.keep, log=sys.stdout
+            )
+        )
+    killed = sum(r["killed"] for r in results)
+    total = sum(r["mutants"] for r in results)
+    print(f"\n== overall: {killed / total if total else 1:.1%} ({killed} of {total} killed)")
+    for r in results:
+        print(f"   {r['module']}: {r['score']:.1%} ({r['killed']}/{r['mutants']})")
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
