@@ -1,20 +1,48 @@
-"""``graspbridge sweep``: a grid of scenarios run as one batch; a CSV of metrics and a pass rate."""
+"""``graspbridge sweep``: a grid of scenarios, streamed in chunks over every core (or a Dask cluster)
+into a CSV of metrics, and a pass rate.
+
+The grid is never materialised: ``sim.sweep`` cuts it into chunks of ``--chunk`` points, each run as
+one batch on a worker, and the rows are written in grid order as chunks finish (flushed, at most a
+few chunks buffered), so memory is bounded by the chunk and a stopped sweep (Ctrl-C, SIGTERM,
+SIGHUP) leaves a CSV of complete rows. Everything a user can get wrong (the grid, the options, the
+output path) is checked before any scenario runs.
+"""
 
 from __future__ import annotations
 
 import argparse
-import csv
-import itertools
-import json
+import math
+import os
+import re
+import signal
+import stat
 import sys
-from typing import Any
+import threading
+import time
+import uuid
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
 
 import yaml
 
+from sim.infra.errors import ConfigError
+
+from ..errors import BridgeError
 from . import _shared
 
 NAME = "sweep"
-HELP = "Run a grid of scenario parameters as one batch and write a CSV of metrics per scenario."
+HELP = (
+    "Run a grid of scenario parameters in chunks over every core (or a Dask cluster) and write a CSV "
+    "of metrics per scenario."
+)
+MAX_SCENARIOS = 1_000_000
+DEFAULT_CHUNK = 256
+DASK_HINT = "pip install 'graspbridge[dask]'"
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
+SHOWN_ERRORS = 10
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -25,15 +53,47 @@ def configure(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         help="a parameter and its values, e.g. --grid object.radius=0.02,0.03,0.05 "
-        "(repeatable; the sweep is the product of all grids)",
+        "(repeatable, one per key; the sweep is the product of all grids)",
     )
     p.add_argument(
         "--out",
         metavar="FILE.csv",
         default="sweep.csv",
-        help="where to write one row per scenario (default: sweep.csv)",
+        help="where to write one row per scenario (default: sweep.csv; an existing file needs --force)",
+    )
+    p.add_argument("--force", action="store_true", help="overwrite an existing --out file")
+    p.add_argument(
+        "--workers",
+        metavar="N",
+        type=int,
+        default=None,
+        help="worker processes (default: every usable core; 1 runs in this process)",
+    )
+    p.add_argument(
+        "--chunk",
+        metavar="N",
+        type=int,
+        default=DEFAULT_CHUNK,
+        help=f"scenarios per batch sent to a worker (default {DEFAULT_CHUNK}); memory grows with it",
+    )
+    p.add_argument(
+        "--dask",
+        metavar="ADDRESS",
+        default=None,
+        help="run the chunks on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 "
+        f"(needs {DASK_HINT}, and graspbridge installed on the workers)",
+    )
+    p.add_argument(
+        "--max-scenarios",
+        metavar="N",
+        type=int,
+        default=MAX_SCENARIOS,
+        help=f"refuse a grid of more points than this (default {MAX_SCENARIOS:,})",
     )
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
+
+
+# --- the grid ---------------------------------------------------------------------------------------
 
 
 def split_values(text: str) -> list[str]:
@@ -53,95 +113,465 @@ def split_values(text: str) -> list[str]:
     return [p.strip() for p in parts if p.strip()]
 
 
-def parse_grid(items: list[str]) -> list[tuple[str, list[Any]]]:
-    from sim.infra.errors import ConfigError
+_SCIENTIFIC = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
 
-    grid = []
+
+def _numbers(value: Any) -> Any:
+    """YAML 1.1 reads ``1e-3`` (no dot) as a string: take the scientific forms people write as numbers."""
+    if isinstance(value, str) and _SCIENTIFIC.fullmatch(value.strip()):
+        return float(value)
+    if isinstance(value, list):
+        return [_numbers(v) for v in value]
+    return value
+
+
+def parse_grid(items: list[str]):
+    """``["object.mass=0.1,2", ...]`` -> a ``sim.sweep.Grid``; each problem is one line naming its
+    ``--grid`` option."""
+    from sim.sweep import Axis, Grid
+
+    axes: list[Axis] = []
+    seen: set[str] = set()
     for item in items:
         key, sep, raw = item.partition("=")
-        if not sep or not key.strip() or not raw.strip():
+        key = key.strip()
+        if not sep or not key or not raw.strip():
             raise ConfigError(f"expected KEY=V1,V2,..., got {item!r}", where="--grid")
+        if key in seen:
+            raise ConfigError(
+                f"{key} is given twice; put all its values in one --grid {key}=V1,V2,...", where="--grid"
+            )
+        seen.add(key)
+        texts = split_values(raw)
+        if not texts:
+            raise ConfigError("no values", where=f"--grid {item}")
+        values = []
+        for text in texts:
+            try:
+                values.append(_numbers(yaml.safe_load(text)))
+            except yaml.YAMLError:
+                raise ConfigError(f"cannot parse value {text!r}", where=f"--grid {key}={text}") from None
+        axes.append(Axis(key, tuple(values), tuple(texts)))
+    return Grid(tuple(axes))
+
+
+def check_keys(base, grid) -> None:
+    """A key the scenario does not have would make every point invalid: refuse it before running."""
+    from sim.scenario import with_overrides
+    from sim.sweep import Grid, explain
+
+    known = base.flat()
+    for axis in grid.axes:
+        if axis.key in known:
+            continue
         try:
-            values = [yaml.safe_load(v) for v in split_values(raw)]
-        except yaml.YAMLError as err:
-            raise ConfigError(f"cannot parse values {raw!r}", key=key.strip(), where="--grid") from err
-        grid.append((key.strip(), values))
-    return grid
+            with_overrides(base, {axis.key: axis.values[0]}, where="--grid")
+        except ConfigError as err:
+            raise ConfigError(explain(base, Grid((axis,)), (0,), err).replace("\n", "; ")) from None
+        raise ConfigError("unknown key", where=f"--grid {axis.key}")
+
+
+# --- the output path --------------------------------------------------------------------------------
+# TODO(merge): another engineer is writing a shared output-path checker in bridge/ for the other
+# commands; this one is meant to be folded into it.
+
+
+def check_out_path(path: str, *, force: bool, option: str = "--out") -> Path:
+    """Refuse an output path that cannot work, before any work starts: a directory, a missing folder,
+    a folder that is not writable, an existing file (unless ``force``). Devices (``/dev/null``) are
+    allowed; a device that refuses writes (``/dev/full``) fails at the header, before any point runs."""
+    p = Path(path)
+    where = f"{option} {path}"
+    if not path:
+        raise ConfigError("empty path", where=option)
+    try:
+        st = p.stat()
+    except FileNotFoundError:
+        st = None
+    except OSError as err:
+        raise ConfigError(f"cannot use it: {err.strerror}", where=where) from None
+    if st is not None:
+        if stat.S_ISDIR(st.st_mode):
+            raise ConfigError("is a directory; give a file name", where=where)
+        if stat.S_ISREG(st.st_mode):
+            if not force:
+                raise ConfigError("exists; pass --force to overwrite it, or choose another name", where=where)
+            if not os.access(p, os.W_OK):
+                raise ConfigError("is not writable", where=where)
+        return p
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.exists():
+        raise ConfigError(f"folder {parent} does not exist", where=where)
+    if not parent.is_dir():
+        raise ConfigError(f"{parent} is not a folder", where=where)
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(f"folder {parent} is not writable", where=where)
+    return p
+
+
+def open_out(p: Path, *, force: bool) -> IO[str]:
+    """Open for writing; without ``force`` a regular file must not exist (created exclusively, so a
+    file that appeared since the check is not overwritten either)."""
+    where = f"--out {p}"
+    exists_non_regular = p.exists() and not p.is_file()
+    mode = "w" if force or exists_non_regular else "x"
+    try:
+        return open(p, mode, newline="", encoding="utf-8")
+    except FileExistsError:
+        raise ConfigError(
+            "exists; pass --force to overwrite it, or choose another name", where=where
+        ) from None
+    except OSError as err:
+        raise ConfigError(f"cannot write: {err.strerror}", where=where) from None
+
+
+# --- stopping -----------------------------------------------------------------------------------------
+
+
+class _StopSignals:
+    """While active (main thread only), SIGINT/SIGTERM/SIGHUP raise ``StopRequested`` — except inside
+    ``critical()`` (a chunk's rows being written), where the signal is held until the write is done,
+    so the CSV always ends on a complete row."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._critical = False
+        self._previous: dict[int, Any] = {}
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        from ..guard import StopRequested
+
+        self.signum = signum
+        if not self._critical:
+            raise StopRequested(signum)
+
+    def __enter__(self) -> _StopSignals:
+        if threading.current_thread() is threading.main_thread():
+            for sig in STOP_SIGNALS:
+                self._previous[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, old in self._previous.items():
+            signal.signal(sig, old)
+        self._previous.clear()
+
+    @contextmanager
+    def critical(self) -> Iterator[None]:
+        from ..guard import StopRequested
+
+        self._critical = True
+        try:
+            yield
+        finally:
+            self._critical = False
+        if self.signum is not None:
+            raise StopRequested(self.signum)
+
+
+# --- engines: where chunks run ----------------------------------------------------------------------
+
+
+def usable_cores() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def _mp_context():
+    """``fork`` when this process has no other thread (the workers then inherit the loaded simulation
+    kernel and start in milliseconds, instead of about a second each to import numba and load the
+    cache under spawn); otherwise ``forkserver`` (or ``spawn``) — forking a threaded process is unsafe."""
+    import multiprocessing as mp
+
+    methods = mp.get_all_start_methods()
+    if "fork" in methods and threading.active_count() == 1:
+        return mp.get_context("fork")
+    return mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
+@dataclass
+class Engine:
+    """Where chunks run: ``submit(chunk) -> future``, how many at once (``slots``), ``close(abort)``;
+    ``lost(err)`` says why, when ``err`` means a worker or the cluster was lost (else None)."""
+
+    name: str
+    slots: int
+    submit: Callable[[Any], Any]
+    close: Callable[[bool], None]
+    describe: str
+    lost: Callable[[BaseException], str | None] = field(default=lambda err: None)
+
+    @property
+    def window(self) -> int:
+        """Chunks submitted and not yet written, at most: one in this process, else two per slot
+        (one running, one queued), which bounds the reorder buffer."""
+        return 1 if self.slots == 1 and self.name == "local" else 2 * max(1, self.slots)
+
+
+def local_engine(spec, workers: int) -> Engine:
+    """``workers`` processes, or this process for 1."""
+    return _pool(spec, workers) if workers > 1 else _in_process(spec)
+
+
+def _in_process(spec) -> Engine:
+    from sim.sweep import in_process
+
+    return Engine("local", 1, in_process(spec), lambda abort: None, "1 worker (this process)")
+
+
+def _pool(spec, workers: int) -> Engine:
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    from sim.sweep import run_chunk, worker_init
+
+    executor = ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(), initializer=worker_init)
+
+    def close(abort: bool) -> None:
+        if not abort:
+            executor.shutdown(wait=True)
+            return
+        executor.shutdown(wait=False, cancel_futures=True)
+        kill = getattr(executor, "terminate_workers", None)  # Python 3.14+
+        if kill is not None:
+            kill()
+            return
+        for proc in list((getattr(executor, "_processes", None) or {}).values()):
+            proc.terminate()
+        for proc in list((getattr(executor, "_processes", None) or {}).values()):
+            proc.join(timeout=5)
+
+    def lost(err: BaseException) -> str | None:
+        if isinstance(err, BrokenProcessPool):
+            return "a worker process died (killed, or out of memory?)"
+        return None
+
+    return Engine(
+        "local",
+        workers,
+        lambda chunk: executor.submit(run_chunk, spec, chunk),
+        close,
+        f"{workers} worker processes",
+        lost,
+    )
+
+
+def dask_engine(spec, address: str) -> Engine:
+    try:
+        import distributed
+    except ImportError:
+        raise ConfigError(f"--dask needs the optional dask extra: {DASK_HINT}") from None
+    from sim.sweep import run_chunk
+
+    try:
+        client = distributed.Client(address, timeout=10, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as err:
+        raise ConfigError(f"cannot connect to the Dask scheduler: {err}", where=f"--dask {address}") from None
+    try:
+        slots = sum(client.nthreads().values())
+        if slots == 0:
+            client.wait_for_workers(1, timeout=30)
+            slots = sum(client.nthreads().values())
+    except (OSError, TimeoutError) as err:
+        client.close()
+        raise ConfigError(f"the cluster has no workers: {err}", where=f"--dask {address}") from None
+    token = uuid.uuid4().hex[:12]
+    futures: dict[int, Any] = {}
+
+    def submit(chunk):
+        # Each task carries the whole (small) spec, so a chunk depends on nothing a dead worker held;
+        # the scheduler re-runs the tasks of a worker that dies on another worker.
+        fut = client.submit(
+            run_chunk, spec, chunk, key=f"graspbridge-sweep-{token}-{chunk.index}", pure=False
+        )
+        futures[chunk.index] = fut  # the ones still running, to cancel on a stop
+        fut.add_done_callback(lambda _f, k=chunk.index: futures.pop(k, None))
+        return fut
+
+    def close(abort: bool) -> None:
+        if abort:
+            try:
+                client.cancel(list(futures.values()))
+            except Exception:  # closing must not raise over the stop
+                pass
+        client.close()
+
+    def lost(err: BaseException) -> str | None:
+        if isinstance(err, distributed.KilledWorker):
+            return f"Dask gave up on a chunk after its workers died: {err}"
+        if isinstance(err, (distributed.comm.CommClosedError, OSError, TimeoutError)):
+            return f"lost the Dask scheduler at {address}: {err}"
+        return None
+
+    return Engine("dask", slots, submit, close, f"Dask cluster {address} ({slots} worker threads)", lost)
+
+
+# --- the run ------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Totals:
+    rows: int = 0
+    run: int = 0
+    passed: int = 0
+    invalid: int = 0
+    errors: list[tuple[int, str]] = field(default_factory=list)
+
+    def add(self, result) -> None:
+        self.rows += result.rows
+        self.run += result.run
+        self.passed += result.passed
+        self.invalid += result.invalid
+        room = SHOWN_ERRORS - len(self.errors)
+        if room > 0:
+            self.errors.extend(result.errors[:room])
+
+
+def _positive(value: int, option: str) -> int:
+    if value < 1:
+        raise ConfigError(f"must be >= 1, got {value}", where=option)
+    return value
 
 
 def run(args: argparse.Namespace) -> int:
-    from sim.infra.errors import ConfigError
-    from sim.infra.memory import keep_freed_memory
-    from sim.run import simulate
-    from sim.scenario import load_scenario, with_overrides
+    from sim.scenario import load_scenario
+    from sim.sweep import chunks, header, make_spec, ordered
 
-    base = load_scenario(args.scenario, args.overrides)
+    # Everything a user can get wrong is checked before anything runs.
+    chunk = _positive(args.chunk, "--chunk")
+    max_scenarios = _positive(args.max_scenarios, "--max-scenarios")
+    if args.workers is not None:
+        _positive(args.workers, "--workers")
+        if args.dask:
+            raise ConfigError("--workers does not apply with --dask (the cluster's workers run the chunks)")
     grid = parse_grid(args.grid)
-    keys = [k for k, _ in grid]
-    combos = list(itertools.product(*(v for _, v in grid))) if grid else [()]
-    scenarios, invalid = [], {}
-    for i, combo in enumerate(combos):
-        values = dict(zip(keys, combo, strict=True))
-        values["name"] = f"{base.name}#{i}"
-        try:
-            scenarios.append((i, with_overrides(base, values, where="--grid")))
-        except ConfigError as err:  # one bad combination does not sink the sweep
-            invalid[i] = str(err).replace("\n", "; ")
-    if not scenarios:
+    size = grid.size
+    if size > max_scenarios:
         raise ConfigError(
-            f"every combination is invalid; first: {next(iter(invalid.values()))}", where="--grid"
+            f"the grid has {size:,} points, over the limit of {max_scenarios:,}; "
+            "raise it with --max-scenarios N if you mean it",
+            where="--grid",
         )
-    from bridge.progress import Progress
-
-    steps = max(sc.steps for _, sc in scenarios)
-    progress = Progress(f"sweep of {len(scenarios)} scenarios", unit="step")
-    done = [0]
-
-    def on_step(model, state) -> None:
-        done[0] += 1
-        progress.update(done[0], steps, "")
+    out = check_out_path(args.out, force=args.force)
+    if args.dask:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise ConfigError(f"--dask needs the optional dask extra: {DASK_HINT}") from None
+    base = load_scenario(args.scenario, args.overrides)
+    check_keys(base, grid)
+    n_chunks = math.ceil(size / chunk)
+    workers = min(args.workers or usable_cores(), n_chunks)
 
     _shared.prepare_simulation()
-    keep_freed_memory()  # a big batch allocates large arrays every step: reuse them (process-wide)
-    result = simulate([sc for _, sc in scenarios], on_step=on_step if progress.enabled else None)
-    progress.done()
-    by_index = dict(zip((i for i, _ in scenarios), result.metrics, strict=True))
-    rows = []
-    for i, combo in enumerate(combos):
-        row: dict[str, Any] = dict(zip(keys, combo, strict=True))
-        if i in by_index:
-            row.update(by_index[i].as_dict())
-            row["error"] = ""
-        else:
-            row.update(scenario=f"{base.name}#{i}", passed=False, error=invalid[i])
-        rows.append(row)
-    columns = list(dict.fromkeys(k for row in rows for k in row))
-    with open(args.out, "w", newline="", encoding="utf-8") as f:
-        w = csv.DictWriter(f, fieldnames=columns, lineterminator="\n")
-        w.writeheader()
-        for row in rows:
-            w.writerow({k: _cell(v) for k, v in row.items()})
-    passed = sum(1 for m in result.metrics if m.passed)
+    spec = make_spec(base, grid)  # one one-step run: the metrics' column names
+    engine = dask_engine(spec, args.dask) if args.dask else local_engine(spec, workers)
+    try:
+        f = open_out(out, force=args.force)
+    except BaseException:
+        engine.close(True)
+        raise
+    with f:
+        try:
+            f.write(header(spec))
+            f.flush()
+        except OSError as err:
+            engine.close(True)
+            raise ConfigError(f"cannot write: {err.strerror}", where=f"--out {out}") from None
+        return _stream(args, spec, engine, f, out, chunks(size, chunk), size, chunk, ordered)
+
+
+def _stream(args, spec, engine: Engine, f: IO[str], out: Path, work, size: int, chunk: int, ordered) -> int:
+    from bridge.progress import Progress
+
+    from ..guard import stop_behind
+
+    totals = _Totals()
+    progress = Progress(f"sweep of {size:,} scenarios", unit="scenario")
+    began = time.perf_counter()
+    aborted = True
+    try:
+        with _StopSignals() as stop:
+            try:
+                for result in ordered(engine.submit, work, engine.window):
+                    with stop.critical():
+                        _write(f, out, result.text, totals.rows)
+                        totals.add(result)
+                    progress.update(totals.rows, size)
+                aborted = False
+            except ConfigError:
+                raise
+            except BaseException as err:
+                stopped = stop_behind(err)  # also a signal that surfaced wrapped in a SystemError
+                if stopped is None and not isinstance(err, KeyboardInterrupt):
+                    why = engine.lost(err) if isinstance(err, Exception) else None
+                    if why is None:
+                        raise  # a bug: keep the traceback
+                    raise BridgeError(f"sweep: {why}; {out} holds the first {totals.rows:,} rows") from None
+                signum = int(stopped.signum) if stopped is not None else int(signal.SIGINT)
+                progress.done()
+                print(
+                    f"graspbridge: sweep stopped by signal {signum}: wrote {totals.rows:,} of "
+                    f"{size:,} rows to {out} (complete rows, in grid order)",
+                    file=sys.stderr,
+                )
+                return 128 + signum
+    finally:
+        engine.close(aborted)
+        progress.done()
+    seconds = time.perf_counter() - began
+    return _summarise(args, totals, size, seconds, engine, chunk, out)
+
+
+def _write(f: IO[str], out: Path, text: str, rows: int) -> None:
+    try:
+        f.write(text)
+        f.flush()
+    except OSError as err:
+        raise ConfigError(
+            f"cannot write: {err.strerror}; the first {rows:,} rows are complete", where=f"--out {out}"
+        ) from None
+
+
+def _summarise(args, totals: _Totals, size: int, seconds: float, engine: Engine, chunk: int, out) -> int:
+    rate = totals.run / seconds if seconds > 0 else 0.0
+    pass_rate = totals.passed / totals.run if totals.run else None
     summary = {
-        "scenarios": len(rows),
-        "passed": passed,
-        "invalid": len(invalid),
-        "pass_rate": passed / len(rows),
-        "out": args.out,
+        "scenarios": size,
+        "run": totals.run,
+        "passed": totals.passed,
+        "failed": totals.run - totals.passed,
+        "invalid": totals.invalid,
+        "pass_rate": pass_rate,
+        "seconds": round(seconds, 3),
+        "scenarios_per_s": round(rate, 1),
+        "engine": engine.name,
+        "workers": engine.slots,
+        "chunk": chunk,
+        "out": str(out),
     }
     if args.json:
+        import json
+
         json.dump(summary, sys.stdout, indent=2)
         print()
     else:
-        for i, why in invalid.items():
+        for i, why in totals.errors:
             print(f"scenario #{i} not run: {why}")
-        print(f"{passed}/{len(rows)} scenarios pass ({100.0 * passed / len(rows):.0f}%); wrote {args.out}")
+        if totals.invalid > len(totals.errors):
+            print(
+                f"... and {totals.invalid - len(totals.errors):,} more not run (see the CSV's error column)"
+            )
+        rate_text = f"{100.0 * pass_rate:.0f}%" if pass_rate is not None else "none run"
+        invalid = f"; {totals.invalid:,} invalid, not run" if totals.invalid else ""
+        print(f"{totals.passed:,}/{totals.run:,} scenarios pass ({rate_text}){invalid}; wrote {out}")
+        print(
+            f"{totals.run:,} scenarios in {seconds:.2f} s: {rate:,.0f} scenarios/s "
+            f"on {engine.describe}, chunks of {chunk}"
+        )
+    if totals.run == 0:
+        first = totals.errors[0][1] if totals.errors else "no grid point"
+        raise ConfigError(f"every grid point is invalid (see {out}); first: {first}", where="--grid")
     return 0
-
-
-def _cell(v: Any) -> Any:
-    if isinstance(v, (list, tuple)):
-        return ";".join(str(x) for x in v)
-    if isinstance(v, bool):
-        return int(v)
-    return v
