@@ -173,10 +173,18 @@ def _results(copy: Path, module: str) -> dict:
 def _diff(copy: Path, name: str) -> str:
     """The changed lines of one mutant (``-`` original, ``+`` mutant), from ``mutmut show``."""
     out = subprocess.run(
-        [sys.executable, "-m", "mutmut", "show", name], cwd=copy, capture_output=True, text=True
+        [_mutmut(), "show", name], cwd=copy, capture_output=True, text=True
     ).stdout
     lines = [line for line in out.splitlines() if line[:1] in "+-" and not line.startswith(("+++", "---"))]
     return "\n".join(line.rstrip() for line in lines)
+
+
+def _mutmut() -> str:
+    """mutmut's own command (``python -m mutmut`` re-imports its main module: mutmut warns against it)."""
+    exe = shutil.which("mutmut", path=str(Path(sys.executable).parent)) or shutil.which("mutmut")
+    if exe is None:
+        raise SystemExit("mutmut is not installed: pip install -e '.[mutation]'")
+    return exe
 
 
 def run_module(module: str, *, max_children: int, worktree: bool, keep: bool, log) -> dict:
@@ -186,13 +194,16 @@ def run_module(module: str, *, max_children: int, worktree: bool, keep: bool, lo
         shutil.rmtree(copy)
     _copy_tree(copy, worktree=worktree)
     _configure(copy, module, tests)
+    # made before mutmut starts: a PYTHONPATH entry that does not exist at start-up is skipped for
+    # good by the import system, and the tests would then import the working tree's modules
+    (copy / "mutants").mkdir()
     env = dict(os.environ)
     # subprocesses a test starts import the mutated copy too (mutmut sets MUTANT_UNDER_TEST for them)
     env["PYTHONPATH"] = os.pathsep.join([str(copy / "mutants"), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     env.pop("GRASPBRIDGE_HW_PORT", None)  # never on hardware
     with open(copy / "mutmut.log", "w", encoding="utf-8") as out:
         proc = subprocess.run(
-            [sys.executable, "-m", "mutmut", "run", "--max-children", str(max_children)],
+            [_mutmut(), "run", "--max-children", str(max_children)],
             cwd=copy,
             env=env,
             stdout=out,
