@@ -25,7 +25,7 @@ from bridge.drive import DriveConfig, DriveFaultError, Driver, bus_for
 from bridge.drivelog import DriveLogWriter, Targets
 from bridge.emulator import EmulatedServoSpec, Emulator
 from bridge.errors import SafetyError
-from bridge.guard import StopRequested, TorqueGuard
+from bridge.guard import StopRequested, TorqueGuard, stop_behind
 from bridge.handfile import load_hand
 from bridge.jointmap import JointMap
 from bridge.servo_models import get_model
@@ -189,8 +189,11 @@ def test_a_second_ctrl_c_during_torque_off_does_not_abort_it():
     first = _Bus(during=lambda: os.kill(os.getpid(), signal.SIGINT))
     second = _Bus()
     previous = signal.getsignal(signal.SIGINT)
-    with TorqueGuard([first, second]):
-        pass
+    try:
+        with TorqueGuard([first, second]):
+            pass
+    except KeyboardInterrupt:
+        pytest.fail("a Ctrl-C while torque was going off escaped the guard")
     assert (first.calls, second.calls) == (1, 1)
     assert signal.getsignal(signal.SIGINT) == previous
 
@@ -235,6 +238,29 @@ def test_inside_the_guard_a_signal_is_a_stop_request_naming_it(sig):
             handler(sig, None)
     assert err.value.signum == sig and str(err.value) == signal.Signals(sig).name
     assert isinstance(err.value, KeyboardInterrupt)
+
+
+@pytest.mark.timeout(5)
+def test_stop_behind_finds_the_signal_behind_a_system_error():
+    stop = StopRequested(signal.SIGTERM)
+    wrapped = SystemError("error return without exception set")
+    wrapped.__cause__ = stop  # `raise SystemError from stop`: no context
+    assert stop_behind(wrapped) is stop
+    context = SystemError("in a callback")
+    context.__context__ = stop
+    assert stop_behind(context) is stop
+    assert stop_behind(stop) is stop
+    assert stop_behind(SystemError("plain")) is None
+
+
+@pytest.mark.timeout(5)
+def test_stop_behind_ends_on_a_cycle_of_causes():
+    a, b = SystemError("a"), ValueError("b")
+    a.__context__, b.__context__ = b, a  # a cycle, with no signal anywhere in it
+    assert stop_behind(a) is None
+    a.__cause__ = b
+    b.__cause__ = a
+    assert stop_behind(b) is None
 
 
 # ------------------------------------------------------------------ a failed read after a good one
