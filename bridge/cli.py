@@ -4,10 +4,13 @@
 ``graspbridge: error: ...`` (no traceback); bugs keep their traceback. Exit codes:
 
 - 0: done; 1: nothing found (``scan``);
-- 2: bad input — a file, an option, a log, a port that is missing or busy, a target refused as unsafe;
-- 3: the hardware failed during a run — a servo stopped answering or reported a fault (the message
-  names the servo ID and its joint; torque is off);
-- 128 + N: stopped by signal N (130 for Ctrl-C, 143 for SIGTERM), torque off.
+- 2: bad input — a file, an option, a log, a port that is missing or busy, a target refused as unsafe,
+  an output path that cannot be used (all checked before anything moves);
+- 3: a run failed part-way — a servo stopped answering or reported a fault (the message names the
+  servo ID and its joint; torque is off), the port went away (the message names the port and the
+  servos on which torque could not be confirmed off), or the log could not be written (torque off);
+- 128 + N: stopped by signal N, one of ``bridge.guard.STOP_SIGNALS`` (129 SIGHUP, 130 Ctrl-C,
+  143 SIGTERM ...), torque off.
 """
 
 from __future__ import annotations
@@ -58,20 +61,30 @@ def error_line(err: BaseException) -> str:
     return "\n".join(f"graspbridge: error: {line}" for line in str(err).splitlines() or [""])
 
 
+def _say(line: str) -> None:
+    """A last line on stderr; a terminal that has gone (the SIGHUP of a closed window) is no error."""
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args._run(args) or 0)
     except (ConfigError, PortError, SafetyError) as err:
-        print(error_line(err), file=sys.stderr)
+        _say(error_line(err))
         return EXIT_USAGE
     except BridgeError as err:
-        print(error_line(err), file=sys.stderr)
+        _say(error_line(err))
         return EXIT_HARDWARE
-    except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM through bridge.guard.StopRequested
+    except KeyboardInterrupt as err:  # Ctrl-C, or any STOP_SIGNALS through bridge.guard.StopRequested
+        from .guard import signal_name
+
         signum = getattr(err, "signum", 2)
-        print(f"graspbridge: stopped by signal {signum}", file=sys.stderr)
+        _say(f"graspbridge: stopped by signal {signum} ({signal_name(signum)})")
         return 128 + signum
     except BrokenPipeError:  # e.g. `graspbridge simulate --json | head`
         return 0

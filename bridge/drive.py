@@ -19,9 +19,14 @@ touches the object (the simulation stops the joint) or when the servo's measured
 servo's flexion joints may open but not close further than where they were.
 
 Stops: a servo that gives no fresh position for ``stale_limit_s``, a hardware fault (overload,
-overheating, ...; ``on_fault="stop"``, or ``"warn"`` to log it and go on), a bus error, Ctrl-C or
-SIGTERM. Every one of them ends with torque off on every servo that still answers (``TorqueGuard``),
-a last log row naming what happened, and a ``DriveFaultError`` naming the servo ID and its joint.
+overheating, ...; ``on_fault="stop"``, or ``"warn"`` to log it and go on), a bus error, a port that
+vanishes (``PortLostError``, naming the port and the servos whose torque could not be confirmed
+off), a log write that fails (``LogWriteError``), or a signal in ``guard.STOP_SIGNALS``. Every one of
+them ends with torque off on every servo that still answers (``TorqueGuard``), a last log row naming
+what happened, and an error naming the servo ID and its joint where one servo is to blame.
+
+The log is written only once the run has started (torque on): a run refused at start-up (a port that
+cannot be opened, a servo that does not answer its ping) leaves no log at all.
 """
 
 from __future__ import annotations
@@ -36,7 +41,7 @@ from sim.names import JOINT_INDEX
 
 from .buses.base import Bus, Reading
 from .drivelog import CycleRecord, DriveLogWriter
-from .errors import BridgeError, BusError, PortError
+from .errors import BridgeError, BusError, LogWriteError, PortError
 from .guard import StopRequested, TorqueGuard, stop_behind
 from .handfile import Hand
 from .jointmap import JointMap
@@ -49,13 +54,21 @@ class DriveFaultError(BusError):
     failed). Names the servo ID and its joint(s)."""
 
 
+class PortLostError(DriveFaultError):
+    """A port that was open went away during the run (unplugged adapter, vanished pty): names the
+    port and the servos on which torque could not be confirmed off."""
+
+
 @dataclass
 class DriveConfig:
     """How the loop runs. ``rate_hz=None`` uses the source's own rate (the simulation's 100 Hz)."""
 
     rate_hz: float | None = None
     realtime: bool = True  # sleep to hold the rate; False runs as fast as the bus answers
-    stale_limit_s: float = 0.1  # a servo without a fresh position this long stops the run
+    # A servo without a fresh position this long stops the run, at the end of the position read that
+    # finds it -- which first waits out the bus's retries: the run stops at most STOP_BOUND_S after
+    # the servo's last fresh answer (0.10 s measured on Feetech STS, 0.17 s on Dynamixel 2.0).
+    stale_limit_s: float = 0.1
     on_fault: str = "stop"  # "stop" or "warn"
     # Which loads to read each cycle: "always" (every servo, every cycle: complete logs, one more sync
     # read per cycle), "contact" (only servos with a load_threshold, only while the fingers close:
@@ -81,6 +94,10 @@ class DriveResult:
     def median_cycle_ms(self) -> float:
         return float(np.median(self.cycle_ms)) if self.cycle_ms else 0.0
 
+
+STOP_BOUND_S = (
+    0.25  # see DriveConfig.stale_limit_s; README "Safety" and tests/integration/test_faults_drive.py
+)
 
 FLEXION_SUFFIXES = ("_proximal_x", "_intermediate_x", "_distal_x")
 
@@ -122,6 +139,8 @@ class Driver:
         self._hold: dict[str, float] = {}  # flexion joint -> angle it may not close past
         self._warned: set[tuple[int, str]] = set()
         self._t0 = 0.0
+        self._opened = False  # every bus open: a port error from now on is a port lost mid-run
+        self._started = False  # torque went on: from now on the run is logged
 
     # ------------------------------------------------------------------ naming
     def joints_of(self, servo_id: int) -> str:
@@ -148,6 +167,7 @@ class Driver:
         for name, bus in self.buses.items():
             ids = self._ids_on[name]
             positions.update(bus.read_positions(ids))
+            self._check_stale(positions, self.clock())  # before the loads: their retries would add up
             if mode == "contact":
                 ids = [sid for sid in ids if self.hand.servo(sid).load_threshold is not None]
                 ids = ids if phase == "close" else []
@@ -163,12 +183,7 @@ class Driver:
         for sid, r in positions.items():
             if r.ok:
                 self._last_fresh[sid] = now
-            elif now - self._last_fresh.get(sid, now) >= self.config.stale_limit_s - 1e-9:
-                raise self._fault(
-                    f"stopped answering: no fresh position for {now - self._last_fresh[sid]:.3f} s "
-                    f"(last error: {r.error})",
-                    sid,
-                )
+        self._check_stale(positions, now)
         for sid in positions:
             fault = positions[sid].fault or (loads.get(sid).fault if loads.get(sid) else None)
             if not fault:
@@ -181,6 +196,18 @@ class Driver:
                 self.result.warnings.append(msg)
                 events.append(msg)
         return "; ".join(events)
+
+    def _check_stale(self, positions: Mapping[int, Reading], now: float) -> None:
+        """Stop (DriveFaultError) for a servo whose last fresh position is ``stale_limit_s`` old."""
+        for sid, r in positions.items():
+            if r.ok or sid not in self._last_fresh:
+                continue
+            if now - self._last_fresh[sid] >= self.config.stale_limit_s - 1e-9:
+                raise self._fault(
+                    f"stopped answering: no fresh position for {now - self._last_fresh[sid]:.3f} s "
+                    f"(last error: {r.error})",
+                    sid,
+                )
 
     def _contact_holds(self, loads: Mapping[int, Reading], q: np.ndarray) -> str:
         """Freeze the flexion joints of servos whose load passed their threshold."""
@@ -224,23 +251,33 @@ class Driver:
     ) -> None:
         if self.log is None:
             return
-        self.log.write(
-            CycleRecord(
-                t=t,
-                phase=phase,
-                q=q,
-                goals=self._goals,
-                positions={sid: r.value if r.ok else None for sid, r in positions.items()},
-                loads={sid: r.value if r.ok else None for sid, r in loads.items()},
-                cycle_ms=cycle_ms,
-                late_ms=late_ms,
-                event=event,
+        from sim.infra.errors import OutputError
+
+        try:
+            self._write_log(
+                CycleRecord(
+                    t=t,
+                    phase=phase,
+                    q=q,
+                    goals=self._goals,
+                    positions={sid: r.value if r.ok else None for sid, r in positions.items()},
+                    loads={sid: r.value if r.ok else None for sid, r in loads.items()},
+                    cycle_ms=cycle_ms,
+                    late_ms=late_ms,
+                    event=event,
+                )
             )
-        )
+        except OutputError as err:
+            raise LogWriteError(str(err)) from None
+
+    def _write_log(self, record: CycleRecord) -> None:
+        assert self.log is not None
+        self.log.write(record)
 
     def _start(self) -> None:
         for bus in self.buses.values():
             bus.open()
+        self._opened = True
         if self.config.check_models:
             for name, bus in self.buses.items():
                 for sid in self._ids_on[name]:
@@ -275,11 +312,13 @@ class Driver:
         return max(0.0, (now - slot) * 1000.0) if self.config.realtime else 0.0
 
     def run(self) -> DriveResult:
-        """Run to the end of the source, or until a stop. Raises DriveFaultError (hardware), SafetyError,
-        PortError or StopRequested after torque is off and the log has its last row."""
+        """Run to the end of the source, or until a stop. Raises DriveFaultError (hardware; a
+        PortLostError for a port that went away), LogWriteError, SafetyError, PortError (a port that
+        could not be opened) or StopRequested after torque is off and the log has its last row."""
         guard = TorqueGuard(list(self.buses.values()))
         result = self.result
         event = ""
+        lost: PortError | None = None
         try:
             with guard:
                 try:
@@ -301,6 +340,14 @@ class Driver:
                     event = f"fault: {err}"
                     raise
                 except PortError as err:
+                    if not self._opened:  # could not be opened: nothing was sent
+                        result.stopped_by = "error"
+                        event = f"error: {err}"
+                        raise
+                    result.stopped_by = "fault"
+                    lost = err
+                    raise
+                except LogWriteError as err:
                     result.stopped_by = "error"
                     event = f"error: {err}"
                     raise
@@ -314,29 +361,55 @@ class Driver:
                     result.stopped_by = "error"
                     event = f"error: {err}"
                     raise
+        except PortError as err:
+            if lost is not err:
+                raise
+            gone = self._port_lost(err, guard.failures)
+            event = f"fault: {gone}"
+            raise gone from err
+        except LogWriteError as err:
+            raise LogWriteError(
+                f"{err}; the run was stopped, {_torque_text(self.hand, guard.failures)}"
+            ) from None
         finally:
             result.torque_off_failures = [str(f) for f in guard.failures]
-            if event and self.log is not None:
-                self._log(
-                    self.clock() - self._t0,
-                    "stop",
-                    np.full(len(JOINT_INDEX), np.nan),
-                    {},
-                    {},
-                    0.0,
-                    0.0,
-                    event
-                    + (
-                        "; torque off"
-                        if not guard.failures
-                        else f"; torque off FAILED on {len(guard.failures)} servo(s)"
-                    ),
-                )
+            if event and self.log is not None and self._started:
+                self._log_stop(event, guard.failures)
             for bus in self.buses.values():
                 bus.close()
             if self.progress is not None:
                 self.progress.done()
         return result
+
+    def _log_stop(self, event: str, failures: list) -> None:
+        """The last row, naming the stop; a log that can no longer be written is left as it is."""
+        from sim.infra.errors import OutputError
+
+        torque = "; torque off" if not failures else f"; torque off FAILED on {len(failures)} servo(s)"
+        try:
+            self._write_log(
+                CycleRecord(
+                    t=self.clock() - self._t0,
+                    phase="stop",
+                    q=np.full(len(JOINT_INDEX), np.nan),
+                    goals=self._goals,
+                    positions={},
+                    loads={},
+                    event=event + torque,
+                )
+            )
+        except (OutputError, OSError):
+            pass
+
+    def _port_lost(self, err: PortError, failures: list) -> PortLostError:
+        """The error for a port that went away mid-run: the port, why, and where torque is unconfirmed."""
+        port = getattr(err, "port", None) or next(
+            (b.port for b in self.buses.values() if not b.is_open), "the port"
+        )
+        reason = str(err).split(": ", 1)[-1] if str(err).startswith("cannot use port") else str(err)
+        return PortLostError(
+            f"port {port} went away during the run ({reason}); {_torque_text(self.hand, failures)}"
+        )
 
     def _run_cycles(self) -> None:
         cfg, jm, result = self.config, self.jointmap, self.result
@@ -348,6 +421,7 @@ class Driver:
         ramp = jm.start_ramp(present, first_goal, self.dt, speed_fraction=cfg.ramp_speed_fraction)
         self._t0 = self.clock()
         self._write(ramp[0])
+        self._started = True
         for name, bus in self.buses.items():
             bus.set_torque(self._ids_on[name], True)
         total = len(ramp) - 1 + (self.source.total or 0)
@@ -398,6 +472,16 @@ class Driver:
         result.held_joints = dict(self._hold)
 
 
+def _torque_text(hand: Hand, failures: list) -> str:
+    """``torque is off on every servo``, or the servos on which it could not be confirmed off."""
+    ids = sorted({f.servo_id for f in failures if getattr(f, "servo_id", None) in hand.ids})
+    if not ids and failures:
+        ids = list(hand.ids)
+    if not ids:
+        return "torque is off on every servo"
+    return "torque could not be confirmed off on servos " + ", ".join(hand.servo(i).describe() for i in ids)
+
+
 def bus_for(hand: Hand, name: str, *, retries: int = 2, **kw) -> Bus:
     """A bus (not opened) for one of the hand's buses, with each servo's calibrated range as the
     bus's last-line safe range."""
@@ -409,4 +493,12 @@ def bus_for(hand: Hand, name: str, *, retries: int = 2, **kw) -> Bus:
     return create_bus(spec.protocol, spec.port, spec.baud, servos, retries=retries, safe_ranges=safe, **kw)
 
 
-__all__ = ["DriveConfig", "DriveFaultError", "DriveResult", "Driver", "bus_for"]
+__all__ = [
+    "STOP_BOUND_S",
+    "DriveConfig",
+    "DriveFaultError",
+    "DriveResult",
+    "Driver",
+    "PortLostError",
+    "bus_for",
+]

@@ -14,7 +14,9 @@ version. Rows are flushed as written (``sim.infra.csvlog``), so a killed run lea
 
 ``read_targets`` reads the joint targets back for ``replay`` — from a drive log (``q.<joint>``) or a
 simulation trajectory (bare joint names) — and rejects, before anything is sent, a log with missing
-columns, NaN targets, time going backwards or joints the hand does not know.
+or duplicated columns, NaN targets, time going backwards or jumping by more than ``MAX_ROW_GAP_S``,
+or joints the hand does not know. ``stop`` rows (the last row of an interrupted or fault-stopped
+drive, whose targets are empty) are skipped; a UTF-8 byte-order mark is accepted.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from sim.names import JOINTS
 from .errors import LogFormatError
 
 FORMAT = "graspbridge-drive-log"
+MAX_ROW_GAP_S = 10.0  # a trajectory's rows are a cycle or a step apart; a longer jump is not a trajectory
 
 
 def columns(servo_ids: Sequence[int]) -> list[str]:
@@ -63,11 +66,21 @@ class CycleRecord:
 class DriveLogWriter:
     """Writes ``CycleRecord`` rows for a fixed list of servo IDs. Context manager; idempotent close."""
 
-    def __init__(self, path: str | Path, servo_ids: Sequence[int], meta: dict[str, Any]):
+    def __init__(self, path: str | Path, servo_ids: Sequence[int], meta: dict[str, Any], **options: Any):
+        """``options`` go to ``CsvLogWriter`` (``force``, ``inputs``, ``lazy``, ``unique``): the path is
+        checked here, before anything moves."""
         self.servo_ids = list(servo_ids)
         meta = {"format": FORMAT, "version": __version__, **meta}
-        self._w = CsvLogWriter(path, columns(self.servo_ids), meta)
-        self.path = self._w.path
+        self._w = CsvLogWriter(path, columns(self.servo_ids), meta, what="drive log", **options)
+
+    @property
+    def path(self) -> Path:
+        """Where the log is (a unique default name may have moved on to ``-2`` ...)."""
+        return self._w.path
+
+    @property
+    def created(self) -> bool:
+        return self._w.created
 
     def write(self, rec: CycleRecord) -> None:
         row: list[Any] = [rec.t, rec.phase, *(float(v) for v in rec.q)]
@@ -125,8 +138,15 @@ def read_targets(
     missing = [j for j in needed_joints if j not in names]
     if missing:
         raise LogFormatError(f"missing columns for joints: {', '.join(missing)}", where=f"{path}:1")
+    phase_at = log.columns.index("phase") if "phase" in log.columns else None
+    if phase_at is not None:  # the stop row of an interrupted drive carries no targets
+        kept = [(n, r) for n, r in enumerate(log.rows, start=2) if r[phase_at] != "stop"]
+        log.rows = [r for _, r in kept]
+        lines = [n for n, _ in kept]
+    else:
+        lines = list(range(2, len(log.rows) + 2))
     if not log.rows:
-        raise LogFormatError("the log has no rows", where=str(path))
+        raise LogFormatError("the log has no rows with targets", where=str(path))
     try:
         t = np.array(log.floats("t"))
         q = np.full((len(log.rows), len(JOINTS)), math.nan)
@@ -136,17 +156,28 @@ def read_targets(
         raise LogFormatError(str(err)) from err
     bad_t = np.flatnonzero(~np.isfinite(t))
     if bad_t.size:
-        raise LogFormatError("t is not a finite number", key="t", where=f"{path}:{bad_t[0] + 2}")
+        raise LogFormatError("t is not a finite number", key="t", where=f"{path}:{lines[bad_t[0]]}")
     back = np.flatnonzero(np.diff(t) < 0)
     if back.size:
         i = back[0] + 1
-        raise LogFormatError(f"time goes backwards ({t[i - 1]} -> {t[i]})", key="t", where=f"{path}:{i + 2}")
+        raise LogFormatError(
+            f"time goes backwards ({t[i - 1]} -> {t[i]})", key="t", where=f"{path}:{lines[i]}"
+        )
+    jump = np.flatnonzero(np.diff(t) > MAX_ROW_GAP_S)
+    if jump.size:
+        i = jump[0] + 1
+        raise LogFormatError(
+            f"time jumps by {t[i] - t[i - 1]:.6g} s ({t[i - 1]} -> {t[i]}); a replay accepts at most "
+            f"{MAX_ROW_GAP_S:g} s between rows",
+            key="t",
+            where=f"{path}:{lines[i]}",
+        )
     for j in needed_joints:
         col = q[:, JOINTS.index(j)]
         bad = np.flatnonzero(~np.isfinite(col))
         if bad.size:
             raise LogFormatError(
-                f"not a finite number: {col[bad[0]]}", key=names[j], where=f"{path}:{bad[0] + 2}"
+                f"not a finite number: {col[bad[0]]}", key=names[j], where=f"{path}:{lines[bad[0]]}"
             )
     phases = log.column("phase") if "phase" in log.columns else [""] * len(log.rows)
     return Targets(Path(path), t - t[0], q, phases, list(names), log.warnings)

@@ -30,7 +30,9 @@ class BusError(BridgeError):
 
 
 class PortError(BusError, OSError):
-    """A serial port is missing, busy or vanished."""
+    """A serial port is missing, busy or vanished. ``port`` names it where known."""
+
+    port: str | None = None
 
 
 class BusTimeoutError(BusError, TimeoutError):
@@ -50,3 +52,8 @@ class LogFormatError(BridgeError, ConfigError):
 
     def __init__(self, message: str, *, key: str | None = None, where: str | None = None):
         ConfigError.__init__(self, message, key=key, where=where)
+
+
+class LogWriteError(BridgeError):
+    """The drive log could not be written during a run (disk full, file too large): the run stopped
+    with torque off; the rows already written are kept."""

@@ -1,9 +1,27 @@
-"""Torque goes off on every exit path: normal end, an error, Ctrl-C, SIGTERM, interpreter exit.
+"""Torque goes off on every exit path: normal end, an error, a signal, interpreter exit.
 
-``TorqueGuard(buses)`` is a context manager. Inside it, SIGINT and SIGTERM raise ``StopRequested`` in
-the main thread, so the drive loop unwinds through its ``finally`` blocks (the log gets its last row,
-torque goes off) instead of dying mid-cycle; an ``atexit`` hook covers paths that skip ``__exit__``.
-Turning torque off never raises: failures are collected and reported.
+``TorqueGuard(buses)`` is a context manager. Inside it, every signal in ``STOP_SIGNALS`` raises
+``StopRequested`` in the main thread, so the run unwinds through its ``finally`` blocks (the log gets
+its ``stop`` row, torque goes off) instead of dying mid-cycle, and the command exits 128 + N; an
+``atexit`` hook covers paths that skip ``__exit__``. Turning torque off never raises: failures are
+collected and reported.
+
+``STOP_SIGNALS`` is the one list of the signals that stop a run, derived from the platform's signals:
+every signal whose default action ends the process (SIGHUP from a closed terminal or a dropped SSH
+session, SIGINT, SIGQUIT, SIGTERM, SIGUSR1/2, SIGPIPE, SIGALRM, SIGVTALRM, SIGPROF, SIGXCPU, SIGIO,
+SIGPWR, SIGSTKFLT, the real-time signals ...), except
+
+- SIGKILL and SIGSTOP, which cannot be caught (after a SIGKILL, ``graspbridge torque-off``);
+- the signals a fault in the process itself raises (SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGTRAP, SIGSYS,
+  SIGABRT): the faulting code cannot return to Python to unwind;
+- SIGXFSZ, which Python ignores so that a write past the file-size limit fails with an error instead:
+  a log write that fails stops the run the safe way (torque off, one line), like a full disk;
+- the signals whose default is to do nothing or to pause (SIGCHLD, SIGCONT, SIGURG, SIGWINCH,
+  SIGTSTP, SIGTTIN, SIGTTOU).
+
+A signal that is ignored when the guard starts (``nohup`` ignores SIGHUP; a shell ignores SIGINT
+for a background job) or that the embedding program handles itself is left as it is -- except
+SIGPIPE, which Python itself ignores at start-up.
 """
 
 from __future__ import annotations
@@ -20,12 +38,37 @@ class _TorqueOff(Protocol):
     def torque_off_all(self) -> list[Any]: ...
 
 
+def _not_stopping() -> set[int]:
+    names = (
+        "SIGKILL SIGSTOP "  # cannot be caught
+        "SIGSEGV SIGBUS SIGFPE SIGILL SIGTRAP SIGSYS SIGABRT SIGEMT "  # raised by a fault in the process
+        "SIGXFSZ "  # ignored by Python: the write past the limit fails instead
+        "SIGCHLD SIGCLD SIGCONT SIGURG SIGWINCH SIGTSTP SIGTTIN SIGTTOU SIGINFO"  # default: ignore/pause
+    )
+    return {int(getattr(signal, n)) for n in names.split() if hasattr(signal, n)}
+
+
+STOP_SIGNALS: tuple[int, ...] = tuple(
+    sorted(int(s) for s in signal.valid_signals() if int(s) not in _not_stopping())
+)
+_PYTHON_IGNORES = {int(getattr(signal, "SIGPIPE", -1))}  # Python sets SIG_IGN itself at start-up
+
+
+def signal_name(signum: int) -> str:
+    """``SIGHUP``; a real-time signal without a name of its own is ``SIGRTMIN+3``."""
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        rtmin = getattr(signal, "SIGRTMIN", None)
+        return f"SIGRTMIN+{signum - rtmin}" if rtmin is not None and signum > rtmin else f"signal {signum}"
+
+
 class StopRequested(KeyboardInterrupt):
-    """SIGINT or SIGTERM arrived; ``signum`` says which (exit code 128 + signum)."""
+    """A signal in ``STOP_SIGNALS`` arrived; ``signum`` says which (exit code 128 + signum)."""
 
     def __init__(self, signum: int):
         self.signum = signum
-        super().__init__(signal.Signals(signum).name)
+        super().__init__(signal_name(signum))
 
 
 def stop_behind(err: BaseException) -> StopRequested | None:
@@ -44,7 +87,7 @@ def stop_behind(err: BaseException) -> StopRequested | None:
 class TorqueGuard:
     """Turn torque off on ``buses`` however the block is left. Safe to nest; ``release()`` is idempotent."""
 
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+    SIGNALS = STOP_SIGNALS
 
     def __init__(self, buses: Sequence[_TorqueOff], on_release: Callable[[list[Any]], None] | None = None):
         self.buses = list(buses)
@@ -56,10 +99,25 @@ class TorqueGuard:
     def _handler(self, signum: int, frame: FrameType | None) -> None:
         raise StopRequested(signum)
 
+    @staticmethod
+    def _takes_over(sig: int, current: Any) -> bool:
+        """Whether the guard handles ``sig``: its disposition ends the process (the default, Python's
+        Ctrl-C handler, or another guard), or it is SIGPIPE, which Python ignores itself."""
+        if current in (signal.SIG_DFL, signal.default_int_handler, None):
+            return True
+        if current == signal.SIG_IGN:
+            return sig in _PYTHON_IGNORES
+        return isinstance(getattr(current, "__self__", None), TorqueGuard)
+
     def __enter__(self) -> TorqueGuard:
         if threading.current_thread() is threading.main_thread():
             for sig in self.SIGNALS:
-                self._previous[sig] = signal.signal(sig, self._handler)
+                try:
+                    current = signal.getsignal(sig)
+                    if self._takes_over(sig, current):
+                        self._previous[sig] = signal.signal(sig, self._handler)
+                except (OSError, ValueError):  # a signal this platform reserves
+                    continue
         atexit.register(self.release)
         return self
 
@@ -80,7 +138,7 @@ class TorqueGuard:
     def __exit__(self, *exc: object) -> None:
         # A second Ctrl-C while torque is going off must not abort the torque-off.
         if threading.current_thread() is threading.main_thread():
-            for sig in self.SIGNALS:
+            for sig in self._previous:
                 signal.signal(sig, signal.SIG_IGN)
         try:
             self.release()

@@ -74,18 +74,33 @@ class SimulationSource(TargetSource):
         return self._metrics.finish(self.model, self.state)[0]
 
 
+MAX_REPLAY_CYCLES = 1_000_000  # about 2.8 h at 100 Hz
+
+
 class ReplaySource(TargetSource):
     """Plays a log's joint targets (``bridge.drivelog.read_targets``) at ``speed`` × real time,
-    interpolating linearly between rows, sampled every ``dt`` seconds."""
+    interpolating linearly between rows, sampled every ``dt`` seconds. A replay that would take more
+    than ``MAX_REPLAY_CYCLES`` cycles is refused (a ``LogFormatError``) before anything is sent."""
 
     def __init__(self, targets: Targets, dt: float, speed: float = 1.0):
         if not speed > 0:
             raise ValueError(f"speed must be > 0, got {speed}")
+        if not dt > 0:
+            raise ValueError(f"dt must be > 0, got {dt}")
         self.targets = targets
         self.dt = float(dt)
         self.speed = float(speed)
         duration = float(targets.t[-1]) if len(targets.t) else 0.0
-        self.total = int(np.floor(duration / (self.dt * self.speed) + 1e-9)) + 1
+        cycles = duration / (self.dt * self.speed)
+        if not cycles <= MAX_REPLAY_CYCLES:
+            from .errors import LogFormatError
+
+            raise LogFormatError(
+                f"replaying {duration:.6g} s at {1 / self.dt:g} Hz and {self.speed:g}x takes {cycles:.3g} "
+                f"cycles; the most is {MAX_REPLAY_CYCLES}: use a lower --rate or a higher --speed",
+                where=str(targets.path),
+            )
+        self.total = int(np.floor(cycles + 1e-9)) + 1
         self.description = f"replay of {targets.path} at {speed:g}x"
         self._k = 0
 

@@ -42,6 +42,7 @@ def port_error(port: str, err: BaseException) -> PortError:
     hint = _HINTS.get(code)
     perr = PortError(f"cannot use port {port}: {reason}" + (f" -- {hint}" if hint else ""))
     perr.errno = code
+    perr.port = port
     return perr
 
 

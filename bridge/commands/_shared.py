@@ -3,11 +3,57 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
 from sim.infra.errors import ConfigError
+
+MAX_RATE_HZ = 1000.0  # a 5-servo bus at 1 Mbaud manages about 1 kHz; a faster rate only piles up lateness
+MAX_CONTACT_MARGIN_M = 0.1
+
+
+def number_in(
+    lo: float, hi: float, *, unit: str = "", lo_open: bool = False, what: str = "a number"
+) -> Callable[[str], float]:
+    """An argparse ``type``: a finite number in [lo, hi] (or (lo, hi] with ``lo_open``); the message
+    states the range."""
+    left = "(" if lo_open else "["
+    span = f"{left}{lo:g}, {hi:g}]" + (f" {unit}" if unit else "")
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what} in {span}, got {text!r}") from None
+        ok = math.isfinite(value) and (value > lo if lo_open else value >= lo) and value <= hi
+        if not ok:
+            raise argparse.ArgumentTypeError(f"must be {what} in {span}, got {text}")
+        return value
+
+    parse.__name__ = what  # argparse names the type in its own messages
+    return parse
+
+
+def positive_int(what: str, hi: int) -> Callable[[str], int]:
+    """An argparse ``type``: a whole number in [1, hi]."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what} (a whole number), got {text!r}") from None
+        if not 1 <= value <= hi:
+            raise argparse.ArgumentTypeError(f"must be {what} in [1, {hi}], got {value}")
+        return value
+
+    parse.__name__ = what
+    return parse
+
+
+BAUD = positive_int("a baud rate", 12_000_000)
 
 
 def prepare_simulation() -> None:
@@ -58,7 +104,9 @@ def add_port(p: argparse.ArgumentParser) -> None:
         default=None,
         help="serial port for the hand's bus (a device, a pty path, or a pyserial URL)",
     )
-    p.add_argument("--baud", metavar="B", type=int, default=None, help="baud rate (default: the hand file's)")
+    p.add_argument(
+        "--baud", metavar="B", type=BAUD, default=None, help="baud rate (default: the hand file's)"
+    )
     p.add_argument(
         "--bus",
         metavar="NAME",
@@ -69,14 +117,20 @@ def add_port(p: argparse.ArgumentParser) -> None:
 
 def add_drive_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--log", metavar="FILE.csv", default=None, help="drive log, one row per cycle, plus FILE.meta.json"
+        "--log",
+        metavar="FILE.csv",
+        default=None,
+        help="drive log, one row per cycle, plus FILE.meta.json (default: a new file under runs/)",
+    )
+    p.add_argument(
+        "--force", action="store_true", help="overwrite an existing --log (never one of the run's inputs)"
     )
     p.add_argument(
         "--rate",
         metavar="HZ",
-        type=float,
+        type=number_in(0, MAX_RATE_HZ, unit="Hz", lo_open=True, what="a rate"),
         default=None,
-        help="control rate (default: the source's, 100 Hz for the simulation)",
+        help=f"control rate, 0 < HZ <= {MAX_RATE_HZ:g} (default: the source's, 100 Hz for the simulation)",
     )
     p.add_argument(
         "--on-fault",
@@ -114,13 +168,63 @@ def confirm(question: str, yes: bool) -> None:
         raise ConfigError("not confirmed; nothing was sent", where="drive")
 
 
+RUNS = Path("runs")
+
+
 def default_log_path(kind: str) -> Path:
-    """``runs/<kind>-YYYYmmdd-HHMMSS.csv`` in the current directory (created if needed)."""
+    """``runs/<kind>-YYYYmmdd-HHMMSS.csv`` in the current directory. Nothing is created here: the
+    folder and the file are made by the log's first row, and a second run in the same second gets
+    ``-2`` (``sim.infra.csvlog.CsvLogWriter(unique=True)``)."""
     import time
 
-    runs = Path("runs")
-    runs.mkdir(exist_ok=True)
-    return runs / f"{kind}-{time.strftime('%Y%m%d-%H%M%S')}.csv"
+    return RUNS / f"{kind}-{time.strftime('%Y%m%d-%H%M%S')}.csv"
+
+
+def run_inputs(*paths: str | Path | None) -> list[Path]:
+    """The files a run reads (each with its ``.meta.json`` sidecar), which its log must never replace."""
+    from sim.infra.csvlog import sidecar_path
+
+    out: list[Path] = []
+    for p in paths:
+        if p:
+            out += [Path(p), sidecar_path(p)]
+    return out
+
+
+def scenario_inputs(args: argparse.Namespace, scenario=None) -> list[Path]:
+    """The scenario file and the hand geometry file a simulating command reads."""
+    from sim.infra.paths import resolve_config
+
+    out = [resolve_config(args.scenario if args.scenario is not None else "default", "scenarios")]
+    if scenario is not None:
+        out.append(resolve_config(scenario.hand.geometry, "geometry"))
+    return out
+
+
+def open_drive_log(args: argparse.Namespace, kind: str, hand, meta: dict[str, Any], inputs: Iterable[Path]):
+    """The drive log of this run, checked now (before anything moves) and created by its first row:
+    ``--log`` (refused if it exists, unless ``--force``; never an input of the run), or a new name
+    under ``runs/``."""
+    from bridge.drivelog import DriveLogWriter
+    from sim.infra.paths import check_output_folder
+
+    inputs = [*inputs, *run_inputs(hand.path)]
+    if args.log:
+        return DriveLogWriter(args.log, hand.ids, meta, force=args.force, inputs=inputs, lazy=True)
+    check_output_folder(RUNS, what="drive log")
+    return DriveLogWriter(default_log_path(kind), hand.ids, meta, lazy=True, unique=True)
+
+
+def close_log(log, **meta: Any) -> None:
+    """Close a drive log on the way out of a run; a sidecar that can no longer be written (the disk
+    that just filled up) must not hide the error that stopped the run."""
+    from sim.infra.errors import OutputError
+
+    try:
+        log.close(**meta)
+    except OutputError:
+        if sys.exc_info()[0] is None:
+            raise
 
 
 def log_meta(hand, scenario=None, **extra: Any) -> dict[str, Any]:

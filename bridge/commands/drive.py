@@ -24,30 +24,33 @@ def run(args: argparse.Namespace) -> int:
 
     hand = _shared.load_hand_with_port(args)
     scenario = load_scenario(args.scenario, args.overrides)
+    inputs = _shared.scenario_inputs(args, scenario)
     _shared.prepare_simulation()
     source = SimulationSource(scenario)
-    return drive_source(args, hand, source, scenario=scenario, kind="drive")
+    return drive_source(args, hand, source, scenario=scenario, kind="drive", inputs=inputs)
 
 
-def drive_source(args: argparse.Namespace, hand, source, *, scenario=None, kind: str) -> int:
-    """Confirm, open the hand's buses, run ``source`` on them with a log, print the summary."""
+def drive_source(
+    args: argparse.Namespace, hand, source, *, scenario=None, kind: str, inputs=(), clock=None, sleep=None
+) -> int:
+    """Check the log path, confirm, open the hand's buses, run ``source`` on them with the log, print
+    the summary. ``clock``/``sleep`` (virtual time on mock buses) default to real time."""
     from bridge.drive import DriveConfig, Driver, bus_for
-    from bridge.drivelog import DriveLogWriter
     from bridge.progress import Progress
 
+    meta = _shared.log_meta(hand, scenario, mode=kind, source=source.description)
+    log = _shared.open_drive_log(args, kind, hand, meta, inputs)  # checked before anything moves
     where = ", ".join(f"{b.port} ({b.protocol}, {b.baud} baud)" for b in hand.buses.values())
     _shared.confirm(f"Move {len(hand.servos)} servos of {hand.name} on {where} with torque on?", args.yes)
-    buses = {name: bus_for(hand, name) for name in hand.buses}
-    log_path = args.log or _shared.default_log_path(kind)
+    timing = {} if clock is None else {"clock": clock, "sleep": sleep}
+    buses = {name: bus_for(hand, name, **({"clock": clock} if clock else {})) for name in hand.buses}
     config = DriveConfig(rate_hz=args.rate, on_fault=args.on_fault, read_loads=args.loads)
-    with DriveLogWriter(
-        log_path, hand.ids, _shared.log_meta(hand, scenario, mode=kind, source=source.description)
-    ) as log:
-        driver = Driver(hand, buses, source, config=config, log=log, progress=Progress(kind))
+    with log:
+        driver = Driver(hand, buses, source, config=config, log=log, progress=Progress(kind), **timing)
         try:
             result = driver.run()
         finally:
-            log.close(stopped_by=driver.result.stopped_by)
+            _shared.close_log(log, stopped_by=driver.result.stopped_by)
         rows = log.rows
     _shared.print_summary(
         {
@@ -61,7 +64,7 @@ def drive_source(args: argparse.Namespace, hand, source, *, scenario=None, kind:
             "median_cycle_ms": result.median_cycle_ms,
             "closed_on_load": result.held_joints,
             "warnings": result.warnings,
-            "log": str(log_path),
+            "log": str(log.path) if log.created else None,
             "log_rows": rows,
         },
         args.json,

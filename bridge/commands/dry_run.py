@@ -22,16 +22,16 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--contact-margin",
         metavar="M",
-        type=float,
+        type=_shared.number_in(0, _shared.MAX_CONTACT_MARGIN_M, unit="m", what="a margin"),
         default=0.0,
-        help="grow the object the mock servos feel by M metres (exercises contact by load)",
+        help="grow the object the mock servos feel by M metres, "
+        f"0 <= M <= {_shared.MAX_CONTACT_MARGIN_M:g} (exercises contact by load)",
     )
 
 
 def run(args: argparse.Namespace) -> int:
     from bridge.buses.mock import ManualClock
     from bridge.drive import DriveConfig, Driver, bus_for
-    from bridge.drivelog import DriveLogWriter
     from bridge.handfile import load_hand
     from bridge.jointmap import JointMap
     from bridge.obstacle import SimObstacle
@@ -41,6 +41,8 @@ def run(args: argparse.Namespace) -> int:
 
     hand = load_hand(args.hand).with_mock_buses()
     scenario = load_scenario(args.scenario, args.overrides)
+    meta = _shared.log_meta(hand, scenario, mode="dry-run")
+    log = _shared.open_drive_log(args, "dry-run", hand, meta, _shared.scenario_inputs(args, scenario))
     _shared.prepare_simulation()
     source = SimulationSource(scenario)
     obstacle = SimObstacle(JointMap(hand), source, margin=args.contact_margin)
@@ -52,9 +54,8 @@ def run(args: argparse.Namespace) -> int:
         virtual = ManualClock()
         clock, sleep = virtual, virtual.advance
     buses = {name: bus_for(hand, name, clock=clock, obstacle=obstacle) for name in hand.buses}
-    log_path = args.log or _shared.default_log_path("dry-run")
     config = DriveConfig(rate_hz=args.rate, on_fault=args.on_fault, read_loads=args.loads)
-    with DriveLogWriter(log_path, hand.ids, _shared.log_meta(hand, scenario, mode="dry-run")) as log:
+    with log:
         driver = Driver(
             hand,
             buses,
@@ -65,7 +66,10 @@ def run(args: argparse.Namespace) -> int:
             clock=clock,
             sleep=sleep,
         )
-        result = driver.run()
+        try:
+            result = driver.run()
+        finally:
+            _shared.close_log(log, stopped_by=driver.result.stopped_by)
         rows = log.rows
     summary = {
         "hand": hand.name,
@@ -78,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
         "limit_events": result.limit_events,
         "read_failures": result.read_failures,
         "closed_on_load": result.held_joints,
-        "log": str(log_path),
+        "log": str(log.path) if log.created else None,
         "log_rows": rows,
     }
     summary.update(_grasp(source))

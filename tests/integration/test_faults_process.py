@@ -6,7 +6,8 @@
   parses up to its last complete row.
 - A port held by another process ("busy": the buses lock ports exclusively), or one that vanished
   before the start: one error line, exit 2, no traceback, and not one byte reached the servos.
-- A port that vanishes mid-run: exit 2, and the log ends with the error.
+- A port that vanishes mid-run: exit 3 (a hardware failure, not bad input), one line naming the port
+  and saying on which servos torque could not be confirmed off, and the log ends with it.
 """
 
 from __future__ import annotations
@@ -154,10 +155,15 @@ def test_a_port_that_vanishes_mid_run_stops_the_run_with_the_error_logged(tmp_pa
         code = main([*args, "--set", "duration=2"])
         assert emu.vanished
     err = capsys.readouterr().err
-    assert code == 2
+    assert code == 3
     (line,) = err.splitlines()
-    assert line.startswith(f"graspbridge: error: cannot use port {emu.port}")
+    hand = load_hand(HAND)
+    servos = ", ".join(s.describe() for s in hand.servos)
+    assert line.startswith(f"graspbridge: error: port {emu.port} went away during the run (")
+    assert line.endswith(f"torque could not be confirmed off on servos {servos}")
     rows = read_csv_log(log)
     assert rows.column("phase")[-1] == "stop" and len(rows.rows) > 50
     event = rows.column("event")[-1]
-    assert event.startswith("error: cannot use port") and event.endswith("torque off FAILED on 5 servo(s)")
+    assert event.startswith(f"fault: port {emu.port} went away") and event.endswith(
+        "torque off FAILED on 5 servo(s)"
+    )
