@@ -273,10 +273,11 @@ def ordered(
 ) -> Iterator[ChunkResult]:
     """Submit chunks and yield their results in chunk order.
 
-    At most ``window`` chunks are submitted and not yet yielded at any time (running, queued, or done
-    and waiting for an earlier one): that is the reorder buffer, and the bound on memory. A new chunk
-    is submitted as soon as any chunk finishes, so workers do not wait for a slow earlier chunk
-    until the window is full. A chunk's exception is raised when its turn comes."""
+    At most ``window`` chunks are submitted and not yet taken by the caller at any time (running,
+    queued, or finished and waiting for an earlier one): that is the reorder buffer, and the bound on
+    memory. Each result the caller takes frees a place for the next chunk; with a window of two per
+    worker, every worker has a chunk queued behind the one it runs. A chunk's exception is raised
+    when its turn comes."""
     if window < 1:
         raise ValueError(f"window must be >= 1, got {window}")
     pending = iter(work)
@@ -312,8 +313,8 @@ def ordered(
         done.discard(next_index)
         next_index += 1
         result = future.result()
-        fill()
         yield result
+        fill()  # after the caller is done with it: at most ``window`` chunks held at any time
 
 
 class ImmediateFuture:

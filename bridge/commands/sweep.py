@@ -84,6 +84,13 @@ def configure(p: argparse.ArgumentParser) -> None:
         f"(needs {DASK_HINT}, and graspbridge installed on the workers)",
     )
     p.add_argument(
+        "--dask-timeout",
+        metavar="S",
+        type=float,
+        default=10.0,
+        help="seconds to wait for the Dask scheduler to answer (default 10)",
+    )
+    p.add_argument(
         "--max-scenarios",
         metavar="N",
         type=int,
@@ -358,15 +365,25 @@ def _pool(spec, workers: int) -> Engine:
     )
 
 
-def dask_engine(spec, address: str) -> Engine:
+def dask_engine(spec, address: str, timeout: float = 10.0) -> Engine:
     try:
         import distributed
     except ImportError:
         raise ConfigError(f"--dask needs the optional dask extra: {DASK_HINT}") from None
+    from distributed.comm.addressing import parse_address
+    from distributed.comm.registry import get_backend
+
     from sim.sweep import run_chunk
 
     try:
-        client = distributed.Client(address, timeout=10, set_as_default=False)
+        scheme, location = parse_address(address)
+        get_backend(scheme)
+        if not location:
+            raise ValueError("no host")
+    except ValueError as err:
+        raise ConfigError(f"not a scheduler address: {err}", where=f"--dask {address}") from None
+    try:
+        client = distributed.Client(address, timeout=timeout, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as err:
         raise ConfigError(f"cannot connect to the Dask scheduler: {err}", where=f"--dask {address}") from None
     try:
@@ -446,6 +463,8 @@ def run(args: argparse.Namespace) -> int:
         _positive(args.workers, "--workers")
         if args.dask:
             raise ConfigError("--workers does not apply with --dask (the cluster's workers run the chunks)")
+    if not (math.isfinite(args.dask_timeout) and args.dask_timeout > 0):
+        raise ConfigError(f"must be a number of seconds > 0, got {args.dask_timeout}", where="--dask-timeout")
     grid = parse_grid(args.grid)
     size = grid.size
     if size > max_scenarios:
@@ -467,13 +486,13 @@ def run(args: argparse.Namespace) -> int:
 
     _shared.prepare_simulation()
     spec = make_spec(base, grid)  # one one-step run: the metrics' column names
-    engine = dask_engine(spec, args.dask) if args.dask else local_engine(spec, workers)
+    engine = dask_engine(spec, args.dask, args.dask_timeout) if args.dask else local_engine(spec, workers)
     try:
         f = open_out(out, force=args.force)
     except BaseException:
         engine.close(True)
         raise
-    with f:
+    try:
         try:
             f.write(header(spec))
             f.flush()
@@ -481,6 +500,16 @@ def run(args: argparse.Namespace) -> int:
             engine.close(True)
             raise ConfigError(f"cannot write: {err.strerror}", where=f"--out {out}") from None
         return _stream(args, spec, engine, f, out, chunks(size, chunk), size, chunk, ordered)
+    finally:
+        _close_quietly(f)
+
+
+def _close_quietly(f: IO[str]) -> None:
+    """Close after an error already reported: a buffer that cannot be flushed is not a second error."""
+    try:
+        f.close()
+    except OSError:
+        pass
 
 
 def _stream(args, spec, engine: Engine, f: IO[str], out: Path, work, size: int, chunk: int, ordered) -> int:
