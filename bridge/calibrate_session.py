@@ -60,7 +60,6 @@ Rules:
 from __future__ import annotations
 
 import math
-import os
 import signal
 import threading
 import time
@@ -295,21 +294,11 @@ class SessionResult:
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file beside it and ``os.replace``: a reader
-    (or a crash) sees the old file or the new one, never half of one. Keeps the file's mode."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.calibrate-{os.getpid()}.tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        if path.exists():
-            os.chmod(tmp, path.stat().st_mode & 0o7777)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    """Write ``text`` to ``path`` atomically, keeping the file's mode (``sim.infra.paths``, the one
+    place outputs are written): a reader or a crash sees the old file or the new one, never half."""
+    from sim.infra.paths import write_text_atomic as write
+
+    write(path, text, what="calibrated hand file")
 
 
 def _ticks(model, degrees: float) -> int:

@@ -277,7 +277,6 @@ class Driver:
     def _start(self) -> None:
         for bus in self.buses.values():
             bus.open()
-        self._opened = True
         if self.config.check_models:
             for name, bus in self.buses.items():
                 for sid in self._ids_on[name]:
@@ -291,6 +290,7 @@ class Driver:
                             f"({expected.model_number})",
                             sid,
                         )
+        self._opened = True  # a port error from here on is a port lost mid-run
 
     def _present_pose(self) -> dict[int, int]:
         positions, _ = self._read(with_loads=False)

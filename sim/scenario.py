@@ -332,9 +332,46 @@ def with_overrides(scenario: Scenario, values: Mapping[str, Any], where: str = "
     return build_scenario(layers)
 
 
+def _palm_radius(geometry: str) -> float | None:
+    """The palm sphere's radius from the hand geometry, or None if the file cannot be read (building
+    the model reports that, at its file:line)."""
+    from .geometry import load_geometry
+
+    try:
+        return float(load_geometry(geometry).palm_radius)
+    except ConfigError:
+        return None
+
+
 def _cross_checks(values: Mapping[str, Any], source: Mapping[str, str]) -> list[ConfigError]:
-    """Checks that involve more than one key."""
+    """Checks that involve more than one key: what cannot be a scenario (an object or a hand that
+    starts below the ground, a carry target inside it) is refused before anything runs."""
     errors = []
+    palm = _palm_radius(values["hand.geometry"])
+    radius = values["object.radius"]
+    if palm is not None:
+        key = "hand.start_position"
+        y = values[key][1]
+        if y < palm - 1e-9:
+            errors.append(
+                ConfigError(
+                    f"the hand starts below the ground (palm centre y={y} < palm radius {palm})",
+                    key=key,
+                    where=source.get(key, "default"),
+                )
+            )
+        key = "hand.carry_to"
+        target = values[key]
+        floor = max(palm, radius)
+        if target is not None and target[1] < floor - 1e-9:
+            errors.append(
+                ConfigError(
+                    f"the carry target is inside the ground (y={target[1]} < {floor}: the palm, radius "
+                    f"{palm}, and the object it holds beside it, radius {radius}, must stay above y=0)",
+                    key=key,
+                    where=source.get(key, "default"),
+                )
+            )
     if values["object.position"][1] < values["object.radius"] - 1e-9 and values["gravity"]:
         key = "object.position"
         errors.append(

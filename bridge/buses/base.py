@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 from bridge.buses.serialport import port_error
-from bridge.errors import BusError, BusTimeoutError, SafetyError, ServoFaultError
+from bridge.errors import BusError, BusTimeoutError, PortError, SafetyError, ServoFaultError
 from bridge.servo_models import Register, ServoModel, decode_value, encode_value, get_model
 
 __all__ = ["Bus", "BusStats", "Reading", "StatusDecode", "fresh_values"]
@@ -513,15 +513,27 @@ class Bus(ABC):
         return ids
 
     def _call(self, hook: Callable, *args):
-        """Run one backend hook; a failing port becomes ``PortError``."""
+        """Run one backend hook; a failing port becomes ``PortError``, and so does a line that
+        returns what was sent (``_line_problem``)."""
         try:
-            return hook(*args)
+            result = hook(*args)
         except BusError:
             raise
         except OSError as err:
             raise port_error(self.port, err) from err
         finally:
             self._after_io()
+        problem = self._line_problem()
+        if problem:
+            err = PortError(f"port {self.port}: {problem}")
+            err.port = self.port
+            raise err
+        return result
+
+    def _line_problem(self) -> str | None:
+        """Something wrong with the line itself, seen during the last hook (a serial backend reports
+        its own packets coming back: an echo), or None."""
+        return None
 
     def _after_io(self) -> None:
         """Called after every hook: a serial backend copies its byte counters into ``stats`` here."""

@@ -123,6 +123,15 @@ class SerialSdkBus(Bus):
         self.stats.bytes_read += port.bytes_read - self._seen_read
         self._seen_written, self._seen_read = port.bytes_written, port.bytes_read
 
+    def _line_problem(self) -> str | None:
+        port = self._port
+        if port is not None and port.echo_seen:
+            return (
+                "an echo came back: the port returns the packets sent to it (a loopback such as loop://, "
+                "or a half-duplex adapter without echo suppression); no servo answer can be told apart"
+            )
+        return None
+
     # ---------------------------------------------------------------- encoding
     def _encode(self, sid: int, reg: Register, raw: int) -> list[int]:
         model = self.servos.get(sid)

@@ -59,7 +59,10 @@ class UrlPort:
     fixed_timeout_ms: float | None = None
     bytes_written: int = 0
     bytes_read: int = 0
+    echo_seen: bool = False  # the bytes read after a packet began with that very packet
     _rx: bytes = b""  # received, not yet handed to the SDK
+    _tx: bytes = b""  # the last packet written, until the bytes after it have been compared with it
+    _probe: bytes = b""
 
     def setupPort(self, cflag_baud):  # noqa: N802 - SDK method name
         import serial
@@ -120,9 +123,23 @@ class UrlPort:
         return junk
 
     def writePort(self, packet):  # noqa: N802
-        n = self.ser.write(bytes(packet))
+        data = bytes(packet)
+        n = self.ser.write(data)
         self.bytes_written += n or 0
+        self._tx, self._probe = data, b""
         return n
+
+    def _compare_echo(self, chunk: bytes) -> None:
+        """A servo's status packet never equals the instruction packet it answers (its instruction
+        or error byte and checksum differ): received bytes that begin with the packet just sent are
+        that packet coming back."""
+        self._probe += chunk
+        tx = self._tx
+        if len(self._probe) >= len(tx):
+            self.echo_seen = self.echo_seen or self._probe.startswith(tx)
+            self._tx = self._probe = b""
+        elif not tx.startswith(self._probe):
+            self._tx = self._probe = b""
 
     def readPort(self, length):  # noqa: N802
         # The SDKs ask for a few bytes at a time (header, then the rest) and poll; reading whatever
@@ -131,6 +148,8 @@ class UrlPort:
         if len(self._rx) < length:
             chunk = self.ser.read(max(length - len(self._rx), _READ_CHUNK))
             self.bytes_read += len(chunk)
+            if self._tx and chunk:
+                self._compare_echo(chunk)
             self._rx += chunk
         data, self._rx = self._rx[:length], self._rx[length:]
         return data

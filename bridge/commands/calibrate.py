@@ -15,6 +15,7 @@ from . import _shared
 
 NAME = "calibrate"
 HELP = "Record each servo's range by hand (torque off) and write the calibration into the hand file."
+MAX_MARGIN_DEG = 20.0  # more eats most of a finger joint's travel (1000 made min = max on every servo)
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -42,9 +43,10 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--margin",
         metavar="DEG",
-        type=float,
+        type=_shared.number_in(0, MAX_MARGIN_DEG, unit="degrees", what="a margin"),
         default=1.0,
-        help="degrees kept clear of each end of the recorded travel (default 1)",
+        help=f"degrees kept clear of each end of the recorded travel, 0 <= DEG <= {MAX_MARGIN_DEG:g} "
+        "(default 1)",
     )
 
 
@@ -74,6 +76,11 @@ def run(args: argparse.Namespace) -> int:
                 where="calibrate",
             )
         output = hand.path
+    from sim.infra.paths import check_output
+
+    # The output is checked now, not at the end of the session. It may be the hand file itself (the
+    # point of calibrating in place) or an existing file (the summary asks before writing).
+    check_output(output, what="calibrated hand file", force=True)
     buses = {name: bus_for(hand, name) for name in hand.buses}
     session = CalibrationSession(
         hand,

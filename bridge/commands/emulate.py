@@ -36,8 +36,27 @@ def configure(p: argparse.ArgumentParser) -> None:
         help="delay bytes by their time on the wire at the client's baud, and replies by the return delay",
     )
     p.add_argument(
-        "--baud", type=int, default=None, help="initial pty speed (default: the bus's, else 1000000)"
+        "--baud",
+        type=_baud,
+        default=None,
+        help="initial pty speed, a rate the servos' firmware supports (default: the bus's, else 1000000)",
     )
+
+
+def _baud(text: str) -> int:
+    """A baud rate some servo's firmware supports (the union of the protocols' lists)."""
+    from bridge.handfile import BAUD_RATES
+
+    allowed = sorted({b for rates in BAUD_RATES.values() for b in rates})
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value not in allowed:
+        raise argparse.ArgumentTypeError(
+            f"must be one of {', '.join(map(str, allowed))} (the servos' baud rates), got {text}"
+        )
+    return value
 
 
 def _emulators(args: argparse.Namespace) -> list[tuple[str, object]]:

@@ -4,16 +4,30 @@ from __future__ import annotations
 
 import argparse
 
+from ._shared import BAUD
+
 NAME = "scan"
 HELP = "Ping every ID on a port and list the servos found (ID, model)."
 
 
+MAX_ID = 253  # the largest servo ID any protocol has (Protocol 1.0, Feetech); 254 is broadcast
+
+
 def _ids(text: str) -> list[int]:
+    """``1-30,40`` -> the IDs, each in 0..253 (each protocol's own range is checked before the scan)."""
     out: list[int] = []
     for part in text.split(","):
-        a, _, b = part.partition("-")
-        out.extend(range(int(a), int(b or a) + 1))
-    return out
+        a, sep, b = part.strip().partition("-")
+        try:
+            lo, hi = int(a), int(b if sep else a)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{part.strip()!r} is not an ID or a range like 1-30") from None
+        if lo > hi:
+            raise argparse.ArgumentTypeError(f"range {part.strip()!r} goes backwards")
+        if lo < 0 or hi > MAX_ID:
+            raise argparse.ArgumentTypeError(f"IDs must be in 0..{MAX_ID}, got {part.strip()!r}")
+        out.extend(range(lo, hi + 1))
+    return list(dict.fromkeys(out))
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -21,7 +35,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("--port", required=True, metavar="PORT", help="serial port (device, pty path or URL)")
     p.add_argument("--protocol", required=True, choices=[c for c in PROTOCOL_CHOICES if c != "mock"])
-    p.add_argument("--baud", type=int, default=1_000_000, metavar="B", help="baud rate (default 1000000)")
+    p.add_argument("--baud", type=BAUD, default=1_000_000, metavar="B", help="baud rate (default 1000000)")
     p.add_argument(
         "--ids",
         type=_ids,
@@ -38,9 +52,17 @@ def run(args: argparse.Namespace) -> int:
 
     from bridge.buses.registry import create_bus
     from bridge.progress import Progress
+    from sim.infra.errors import ConfigError
 
-    with create_bus(args.protocol, args.port, args.baud, {}) as bus:
-        ids = list(args.ids if args.ids is not None else bus.id_range)
+    bus = create_bus(args.protocol, args.port, args.baud, {})
+    ids = list(args.ids if args.ids is not None else bus.id_range)
+    outside = [i for i in ids if i not in bus.id_range]
+    if outside:
+        r = bus.id_range
+        raise ConfigError(
+            f"{args.protocol} servo IDs are {r.start}..{r.stop - 1}; {outside[0]} is outside", where="--ids"
+        )
+    with bus:
         progress = Progress("scan")
         found = []
         for k, sid in enumerate(ids, 1):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from . import _shared
 
@@ -26,7 +27,7 @@ def run(args: argparse.Namespace) -> int:
     for err in failures:
         sid = getattr(err, "servo_id", None)
         joint = "+".join(hand.servo(sid).joints) if sid in hand.ids else "?"
-        print(f"graspbridge: error: {err} [joint {joint}]")
+        print(f"graspbridge: error: {err} [joint {joint}]", file=sys.stderr)
     n = len(hand.servos) - len(failures)
     print(f"torque off on {n}/{len(hand.servos)} servos")
     return 3 if failures else 0

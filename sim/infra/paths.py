@@ -158,7 +158,7 @@ def write_text_atomic(path: str | Path, text: str, *, what: str = "output") -> N
     crash) sees the old file or the new one, never half of one. Keeps an existing file's mode. A
     failure (disk full ...) is an ``OutputError`` and leaves the old file as it was."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         with open(tmp, "w", encoding="utf-8", newline="") as f:
             f.write(text)

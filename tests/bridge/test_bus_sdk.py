@@ -95,18 +95,38 @@ def test_sts_and_scs_buses_in_one_process_keep_their_own_byte_order(wire):
 def test_ports_may_be_pyserial_urls():
     bus = create_bus("dynamixel2", "loop://", 1_000_000, {1: "xl330-m288"}, timeout_s=0.002)
     with bus:
-        assert bus.ping(1, retries=0) is None  # the loopback echoes our PING, which is no status
-        assert bus.stats.bytes_written == 10
-        bus.write_goals({1: 2048})
-        assert bus.stats.bytes_written == 10 + 14 + 5
+        bus.write_goals({1: 2048})  # a sync write expects no answer: nothing comes back to compare
+        assert bus.stats.bytes_written == 14 + 5
 
 
-def test_reads_without_an_answer_are_not_fresh():
-    """On a loopback the bus hears only its own request echoed: no valid status, nothing fresh."""
-    with create_bus("dynamixel2", "loop://", 1_000_000, {1: "xl330-m288"}, timeout_s=0.002, retries=1) as bus:
+@pytest.mark.parametrize(
+    ("protocol", "model"),
+    [
+        ("dynamixel2", "xl330-m288"),
+        ("dynamixel1", "ax-12a"),
+        ("feetech-sts", "sts3215"),
+        ("feetech-scs", "scs0009"),
+    ],
+)
+def test_an_echo_is_named_as_an_echo(protocol, model):
+    """``loop://`` (or a half-duplex adapter without echo suppression) returns every packet sent: a
+    ping or a read hears its own request. That is said, not taken for a servo (model number 515)."""
+    with create_bus(protocol, "loop://", 1_000_000, {1: model}, timeout_s=0.002) as bus:
+        with pytest.raises(PortError, match=r"^port loop://: an echo came back: .*half-duplex adapter"):
+            bus.ping(1, retries=0)
+    with create_bus(protocol, "loop://", 1_000_000, {1: model}, timeout_s=0.002) as bus:
+        with pytest.raises(PortError, match="an echo came back"):
+            bus.read_positions()
+
+
+def test_reads_without_an_answer_are_not_fresh(wire):
+    """On a line where nothing answers: no valid status, nothing fresh, and no echo reported."""
+    path, read_master = wire
+    with create_bus("dynamixel2", path, 1_000_000, {1: "xl330-m288"}, timeout_s=0.002, retries=1) as bus:
         r = bus.read_positions()[1]
         assert not r.ok and r.value is None and r.attempts == 2 and "reply" in r.error
         assert bus.stats.retries == 1 and bus.stats.read_failures[1] == 1
+    assert read_master()  # the requests did go out
 
 
 @pytest.mark.parametrize("protocol", ["dynamixel2", "dynamixel1", "feetech-sts", "feetech-scs"])

@@ -118,3 +118,33 @@ def test_light_objects_rest_on_the_ground_spring_without_diverging():
 def test_object_below_ground_is_refused():
     with pytest.raises(ConfigError, match=r"object\.position: object starts below the ground"):
         load_scenario("default", ["object.position=[0,0.01,0.3]"])
+
+
+@pytest.mark.parametrize("y", [-1.0, 0.0, 0.039])
+def test_a_hand_that_starts_below_the_ground_is_refused(y):
+    with pytest.raises(ConfigError, match=r"^--set: hand\.start_position: the hand starts below the ground"):
+        load_scenario("default", [f"hand.start_position=[0,{y},0]"])
+
+
+def test_a_hand_resting_on_the_ground_is_a_scenario():
+    assert load_scenario("default", ["hand.start_position=[0,0.04,0]"]).hand.start_position[1] == 0.04
+
+
+def test_a_carry_target_inside_the_ground_is_refused(tmp_path):
+    path = _write(tmp_path, "hand:\n  carry_to: [0, -0.02, 0.3]\n")
+    with pytest.raises(ConfigError) as err:
+        load_scenario(path)
+    assert str(err.value).startswith(f"{path}:2: hand.carry_to: the carry target is inside the ground")
+    # a big object needs more room than the palm: its own radius
+    with pytest.raises(ConfigError, match=r"carry target is inside the ground \(y=0\.05 < 0\.06"):
+        load_scenario(
+            "default", ["object.radius=0.06", "object.position=[0,0.06,0.3]", "hand.carry_to=[0,0.05,0.3]"]
+        )
+    assert load_scenario("default", ["hand.carry_to=[0,0.2,0.3]"]).hand.carry_to == (0.0, 0.2, 0.3)
+
+
+def test_both_ground_problems_are_reported_together():
+    with pytest.raises(ConfigError) as err:
+        load_scenario("default", ["hand.start_position=[0,-1,0]", "hand.carry_to=[0,-1,0]"])
+    lines = str(err.value).splitlines()
+    assert len(lines) == 2 and "hand.start_position" in lines[0] and "hand.carry_to" in lines[1]
