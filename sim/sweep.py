@@ -134,7 +134,8 @@ class ChunkResult:
     passed: int
     invalid: int  # grid points that are not a valid scenario (not run)
     errors: tuple[tuple[int, str], ...]  # (point index, message) of the first invalid points
-    seconds: float  # time the worker spent on it
+    seconds: float  # wall time the worker spent on it
+    cpu_seconds: float  # CPU time of the worker's process on it (less than ``seconds`` on a busy machine)
 
     @property
     def rows(self) -> int:
@@ -206,7 +207,7 @@ def run_chunk(spec: SweepSpec, chunk: Chunk) -> ChunkResult:
     from .infra.memory import keep_freed_memory
     from .run import simulate
 
-    began = time.perf_counter()
+    began, cpu = time.perf_counter(), time.process_time()
     keep_freed_memory()  # a batch allocates large arrays every step: reuse them (once per process)
     base, grid = spec.base, spec.grid
     rows: list[dict[str, Any]] = []
@@ -247,6 +248,7 @@ def run_chunk(spec: SweepSpec, chunk: Chunk) -> ChunkResult:
         invalid=invalid,
         errors=tuple(errors),
         seconds=time.perf_counter() - began,
+        cpu_seconds=time.process_time() - cpu,
     )
 
 
