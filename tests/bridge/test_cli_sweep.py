@@ -2,6 +2,7 @@
 paths checked first, a stopped sweep keeps complete rows, and Dask (with a worker killed mid-sweep)."""
 
 import csv
+import io
 import json
 import os
 import re
@@ -77,6 +78,29 @@ def test_the_text_summary_counts_invalid_points_apart_and_reports_the_rate(tmp_p
     assert "... and 11 more not run" in text
     assert re.search(r"\d+/27 scenarios pass \(\d+%\); 21 invalid, not run; wrote ", text)
     assert re.search(r"27 scenarios in [\d.]+ s: [\d,]+ scenarios/s on 1 worker", text)
+
+
+def test_progress_goes_to_stderr_on_a_terminal(tmp_path, capsys, monkeypatch):
+    class FakeTty(io.StringIO):
+        def isatty(self):
+            return True
+
+    err = FakeTty()
+    monkeypatch.setattr(sys, "stderr", err)
+    argv = [
+        "sweep",
+        "--grid",
+        "object.mass=0.5,1,2",
+        "--set",
+        "duration=0.2",
+        "--chunk",
+        "1",
+        "--workers",
+        "1",
+    ]
+    assert main([*argv, "--out", str(tmp_path / "s.csv"), "--json"]) == 0
+    assert "\rsweep of 3 scenarios: scenario 3/3" in err.getvalue()
+    assert json.loads(capsys.readouterr().out)["scenarios"] == 3  # stdout stays pure JSON
 
 
 def test_a_grid_over_the_cap_is_refused_before_running(tmp_path, capsys, monkeypatch):
