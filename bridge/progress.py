@@ -43,12 +43,19 @@ class Progress:
         left = max(0, total - cycle) * seconds_per_cycle
         where = f"  phase {phase:<8}" if phase else ""
         text = f"\r{self.label}: {self.unit} {cycle}/{total}{where}  {left:5.1f} s left"
-        self.stream.write(text)
-        self.stream.flush()
-        self._shown = True
+        self._show(text)
+        self._shown = self.enabled
 
     def done(self) -> None:
         if self._shown:
-            self.stream.write("\n")
-            self.stream.flush()
+            self._show("\n")
             self._shown = False
+
+    def _show(self, text: str) -> None:
+        """A terminal that has gone away (closed window, dropped SSH: EIO) turns progress off; it never
+        stops the run from reaching its own end or its stop signal (SIGHUP)."""
+        try:
+            self.stream.write(text)
+            self.stream.flush()
+        except (OSError, ValueError):
+            self.enabled = False
