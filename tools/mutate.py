@@ -10,10 +10,11 @@ working tree: the committed tree (``HEAD``; ``--worktree`` for the files as they
 untracked) is copied to ``.mutation/<module>/`` (git-ignored), and mutmut works in a ``mutants/``
 directory inside that copy. Other people's test runs in the working tree never see a mutated file.
 
-For each module it prints the score -- killed / (killed + not killed), where a timeout counts as
-killed and "no tests" (no selected test reaches the mutated function) as not killed -- and every
-mutant that was not killed, as ``file:line``, its status and the diff. ``--json FILE`` writes the
-same as JSON.
+For each module it prints the score -- killed / (mutants - reviewed equivalents), where a timeout
+counts as killed and "no tests" (no selected test reaches the mutated function) as not killed; the
+raw killed / mutants beside it -- and every mutant that was not killed, as ``file:line``, its status
+(or why it is a reviewed equivalent, from ``tools/mutate_equivalents.txt``) and the diff.
+``--json FILE`` writes the same as JSON; ``--report`` re-reads a run kept with ``--keep``.
 
 Settings, and why:
 - ``MODULES`` maps each module to the tests that exercise it, so a run is quick; mutmut then runs, for
@@ -83,6 +84,21 @@ MODULES: dict[str, tuple[str, ...]] = {
 }
 
 DISABLED_MUTATION_TYPES = ("string.lower", "string.upper")
+# Survivors reviewed as equivalent (they cannot change behaviour), one a line:
+#   module | the mutated line, as `mutmut show` prints it after "+" | why
+EQUIVALENTS = Path(__file__).with_name("mutate_equivalents.txt")
+
+
+def _equivalents() -> dict[tuple[str, str], str]:
+    out = {}
+    if EQUIVALENTS.exists():
+        for raw in EQUIVALENTS.read_text(encoding="utf-8").splitlines():
+            if raw.strip() and not raw.startswith("#"):
+                module, line, why = (part.strip() for part in raw.split(" | ", 2))
+                out[(module, line)] = why
+    return out
+
+
 KILLED = {"killed", "timeout", "segfault", "caught by type check"}
 
 
@@ -159,12 +175,19 @@ def _results(copy: Path, module: str) -> dict:
         )
     killed = sum(n for s, n in counts.items() if s in KILLED)
     total = sum(n for s, n in counts.items() if s != "skipped")
+    reviewed = _equivalents()
+    for s in survivors:
+        added = [line[1:].strip() for line in s["diff"].splitlines() if line.startswith("+")]
+        s["equivalent"] = next((reviewed[(module, a)] for a in added if (module, a) in reviewed), None)
+    equivalent = sum(1 for s in survivors if s["equivalent"])
     survivors.sort(key=lambda s: (s["line"] or 0, s["mutant"]))
     return {
         "module": module,
         "mutants": total,
         "killed": killed,
-        "score": killed / total if total else 1.0,
+        "equivalent": equivalent,
+        "raw_score": killed / total if total else 1.0,
+        "score": killed / (total - equivalent) if total > equivalent else 1.0,
         "counts": counts,
         "survivors": survivors,
     }
@@ -172,9 +195,7 @@ def _results(copy: Path, module: str) -> dict:
 
 def _diff(copy: Path, name: str) -> str:
     """The changed lines of one mutant (``-`` original, ``+`` mutant), from ``mutmut show``."""
-    out = subprocess.run(
-        [_mutmut(), "show", name], cwd=copy, capture_output=True, text=True
-    ).stdout
+    out = subprocess.run([_mutmut(), "show", name], cwd=copy, capture_output=True, text=True).stdout
     lines = [line for line in out.splitlines() if line[:1] in "+-" and not line.startswith(("+++", "---"))]
     return "\n".join(line.rstrip() for line in lines)
 
@@ -187,9 +208,13 @@ def _mutmut() -> str:
     return exe
 
 
+def _scratch(module: str) -> Path:
+    return SCRATCH / module.replace("/", "_").removesuffix(".py")
+
+
 def run_module(module: str, *, max_children: int, worktree: bool, keep: bool, log) -> dict:
     tests = MODULES[module]
-    copy = SCRATCH / module.replace("/", "_").removesuffix(".py")
+    copy = _scratch(module)
     if copy.exists():
         shutil.rmtree(copy)
     _copy_tree(copy, worktree=worktree)
@@ -223,12 +248,14 @@ def _print(result: dict, log) -> None:
     c = result["counts"]
     detail = ", ".join(f"{n} {s}" for s, n in sorted(c.items()))
     print(
-        f"\n== {result['module']}: {result['score']:.1%} "
-        f"({result['killed']} of {result['mutants']} killed; {detail})",
+        f"\n== {result['module']}: {result['score']:.1%} without the {result['equivalent']} reviewed "
+        f"equivalents, {result['raw_score']:.1%} raw ({result['killed']} of {result['mutants']} killed; "
+        f"{detail})",
         file=log,
     )
-    for s in result["survivors"]:
-        print(f"{s['where']}: {s['status']}: {s['mutant']}", file=log)
+    for s in sorted(result["survivors"], key=lambda s: s["equivalent"] is not None):
+        status = f"equivalent ({s['equivalent']})" if s["equivalent"] else s["status"]
+        print(f"{s['where']}: {status}: {s['mutant']}", file=log)
         for line in s["diff"].splitlines():
             print(f"    {line}", file=log)
     log.flush()
@@ -242,6 +269,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--worktree", action="store_true", help="copy the working tree, not HEAD")
     parser.add_argument("--keep", action="store_true", help="keep .mutation/<module>/ for mutmut browse")
     parser.add_argument("--json", type=Path, help="also write the results to this JSON file")
+    parser.add_argument("--report", action="store_true", help="only re-read the runs kept by --keep")
     args = parser.parse_args(argv)
 
     if args.list:
@@ -258,6 +286,10 @@ def main(argv: list[str] | None = None) -> int:
 
     results = []
     for module in args.modules or list(MODULES):
+        if args.report:
+            results.append(_results(_scratch(module), module))
+            _print(results[-1], sys.stdout)
+            continue
         results.append(
             run_module(
                 module, max_children=args.max_children, worktree=args.worktree, keep=args.keep, log=sys.stdout
@@ -265,9 +297,17 @@ def main(argv: list[str] | None = None) -> int:
         )
     killed = sum(r["killed"] for r in results)
     total = sum(r["mutants"] for r in results)
-    print(f"\n== overall: {killed / total if total else 1:.1%} ({killed} of {total} killed)")
+    equivalent = sum(r["equivalent"] for r in results)
+    score = killed / (total - equivalent) if total > equivalent else 1.0
+    print(
+        f"\n== overall: {score:.1%} without the {equivalent} reviewed equivalents "
+        f"({killed} of {total} killed, {killed / total if total else 1:.1%} raw)"
+    )
     for r in results:
-        print(f"   {r['module']}: {r['score']:.1%} ({r['killed']}/{r['mutants']})")
+        print(
+            f"   {r['module']}: {r['score']:.1%} ({r['killed']}/{r['mutants']} killed, "
+            f"{r['equivalent']} equivalent, {r['raw_score']:.1%} raw)"
+        )
     if args.json:
         args.json.write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
     return 0

@@ -108,3 +108,183 @@ def test_coverage_is_exact_to_the_tick(direction, tmin, tmax, narrow):
     assert bool(problems) is narrow, problems
     if narrow:
         assert problems[0].startswith("servo 4 ")
+
+
+def _two(tmin=1000, tmax=3000):
+    """Two direct servos: 4 on index_proximal_x [0, 1], 5 on middle_proximal_x [0, 1]."""
+    return parse_hand(
+        f"""\
+buses:
+  b: {{protocol: mock}}
+joints:
+  index_proximal_x: [0.0, 1.0]
+  middle_proximal_x: [0.0, 1.0]
+unmapped: [palm, thumb, ring, pinky, index_proximal_y, index_intermediate_x, index_distal_x,
+           middle_proximal_y, middle_intermediate_x, middle_distal_x]
+servos:
+  - id: 4
+    model: xl330-m288
+    bus: b
+    joints: {{index_proximal_x: 1.0}}
+    calibration: {{zero: 2048, direction: 1, min: {tmin}, max: {tmax}}}
+  - id: 5
+    model: xl330-m288
+    bus: b
+    joints: {{middle_proximal_x: 1.0}}
+    calibration: {{zero: 2048, direction: -1, min: {tmin}, max: {tmax}}}
+""",
+        "two.yaml",
+    )
+
+
+def test_the_coupled_groups_partition_the_servos():
+    from bridge.handfile import load_hand
+
+    for name, pairs in (("differential8", 4), ("mock25", 25), ("tendon5", 5)):
+        jm = JointMap(load_hand(name))
+        rows = sorted(int(r) for g in jm.groups for r in g.rows)
+        assert rows == list(range(len(jm.ids))), name
+        assert len(jm.groups) == pairs, name
+
+
+def test_servo_angles_take_a_batch_of_poses():
+    jm = JointMap(_two())
+    batch = np.stack([_q(0.1), _q(0.2), _q(0.3, "middle_proximal_x")])
+    out = jm.servo_angles(batch)
+    assert out.shape == (3, 2)
+    assert np.allclose(out, [jm.servo_angles(q) for q in batch])
+    with pytest.raises(ValueError, match="25 joint angles"):
+        jm.servo_angles(np.zeros((3, 24)))
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # inf · 0 in the map
+@pytest.mark.parametrize("bad", [math.nan, math.inf])
+def test_to_ticks_refuses_non_finite_targets_pointing_at_limit(bad):
+    jm = JointMap(_two())
+    with pytest.raises(ValueError, match=r"use limit\(\) for targets"):
+        jm.to_ticks(_q(bad))
+
+
+def test_a_whole_number_float_previous_goal_is_taken_as_ticks():
+    jm = JointMap(_two())
+    limited = jm.limit(_q(0.0), {4: 2048.0, 5: 2048}, 0.01)
+    assert limited.goals == {4: 2048, 5: 2048} and limited.events == []
+    assert all(type(v) is int for v in limited.goals.values())
+
+
+def test_a_previous_goal_on_the_limits_is_not_an_event_and_outside_them_is_one():
+    jm = JointMap(_two())
+    q = np.zeros(len(JOINTS))
+    q[JOINT_INDEX["index_proximal_x"]] = -1.0  # asks below the joint limit: tick 2048
+    q[JOINT_INDEX["middle_proximal_x"]] = 0.0
+    on = jm.limit(q, {4: 1000, 5: 3000}, 0.01)
+    assert [e.kind for e in on.events] == ["joint", "speed", "speed"]
+    out = jm.limit(q, {4: 999, 5: 3001}, 0.01)
+    prev = [e for e in out.events if e.kind == "previous"]
+    assert [(e.servo_ids, e.joints, e.asked, e.applied, e.unit) for e in prev] == [
+        ((4,), ("index_proximal_x",), 999.0, 1000.0, "ticks"),
+        ((5,), ("middle_proximal_x",), 3001.0, 3000.0, "ticks"),
+    ]
+
+
+def test_below_the_joint_limit_the_goal_is_the_limit_even_where_the_ticks_would_allow_more():
+    # the tick range (1000..3000) is wider than the joint box: only the joint clamp can catch this
+    jm = JointMap(_two())
+    limited = jm.clamp(_q(-0.3))
+    assert limited.goals[4] == 2048  # joint lo 0.0 -> the zero tick
+    assert [(e.kind, e.servo_ids, e.joints, e.asked, e.applied, e.unit) for e in limited.events] == [
+        ("joint", (4,), ("index_proximal_x",), -0.3, 0.0, "rad")
+    ]
+    above = jm.clamp(_q(1.3))
+    assert above.goals[4] == 2048 + round(1.0 / RPT)
+    assert [(e.kind, e.asked, e.applied) for e in above.events] == [("joint", 1.3, 1.0)]
+
+
+def test_a_target_exactly_on_a_joint_limit_is_not_an_event():
+    jm = JointMap(_two())
+    assert jm.clamp(_q(1.0)).events == [] and jm.clamp(_q(0.0)).events == []
+
+
+def test_a_servo_tick_clamp_names_its_joint_in_ticks():
+    jm = JointMap(_two(tmin=1900, tmax=2200))
+    limited = jm.clamp(_q(1.0))
+    assert limited.goals[4] == 2200
+    servo = [e for e in limited.events if e.kind == "servo"]
+    assert [(e.servo_ids, e.joints, e.applied, e.unit) for e in servo] == [
+        ((4,), ("index_proximal_x",), 2200.0, "ticks")
+    ]
+    assert servo[0].asked == pytest.approx(2048 + 1.0 / RPT)
+
+
+def test_each_non_finite_event_names_only_its_own_servos_joints():
+    jm = JointMap(_two())
+    q = np.zeros(len(JOINTS))
+    q[JOINT_INDEX["index_proximal_x"]] = math.nan
+    q[JOINT_INDEX["middle_proximal_x"]] = -math.inf
+    limited = jm.limit(q, {4: 2100, 5: 2000}, 0.01)
+    assert limited.goals == {4: 2100, 5: 2000}
+    assert [(e.kind, e.servo_ids, e.joints, e.applied, e.unit) for e in limited.events] == [
+        ("nonfinite", (4,), ("index_proximal_x",), 2100.0, "ticks"),
+        ("nonfinite", (5,), ("middle_proximal_x",), 2000.0, "ticks"),
+    ]
+
+
+def test_a_speed_event_names_the_joint_the_target_and_the_goal_in_ticks():
+    jm = JointMap(_two())
+    limited = jm.limit(_q(1.0), {4: 2048, 5: 2048}, 0.01)
+    step = jm.max_step(0.01)[4]
+    assert limited.goals[4] == 2048 + step
+    assert [(e.kind, e.servo_ids, e.joints, e.asked, e.applied, e.unit) for e in limited.events] == [
+        ("speed", (4,), ("index_proximal_x",), float(2048 + round(1.0 / RPT)), float(2048 + step), "ticks")
+    ]
+
+
+@pytest.mark.parametrize("fraction", [0.0, -0.1, 1.0001, 1.5, 2.0, math.nan, math.inf])
+def test_start_ramp_refuses_a_speed_fraction_outside_zero_to_one(fraction):
+    jm = JointMap(_two())
+    with pytest.raises(ValueError, match=r"speed_fraction must be in \(0, 1\]"):
+        jm.start_ramp({4: 2048, 5: 2048}, {4: 2100, 5: 2048}, 0.01, speed_fraction=fraction)
+
+
+def test_start_ramp_at_full_speed_moves_a_whole_step_per_cycle():
+    jm = JointMap(_two())
+    step = jm.max_step(0.01)[4]
+    ramp = jm.start_ramp({4: 2048, 5: 2048}, {4: 2048 + 3 * step, 5: 2048}, 0.01, speed_fraction=1)
+    assert [g[4] for g in ramp] == [2048 + k * step for k in range(4)]
+
+
+def test_start_ramp_tolerance_per_servo_and_as_one_number():
+    jm = JointMap(_two())
+    goal = {4: 1500, 5: 1500}
+    # servo 4 is 5 ticks below its min, servo 5 is 5 ticks above its max
+    present = {4: 995, 5: 3005}
+    ramp = jm.start_ramp(present, goal, 0.01, tolerance={4: 5, 5: 5})
+    assert ramp[0] == {4: 1000, 5: 3000}  # taken as the nearest limit
+    assert jm.start_ramp(present, goal, 0.01, tolerance=5)[0] == {4: 1000, 5: 3000}
+    with pytest.raises(SafetyError) as err:
+        jm.start_ramp(present, goal, 0.01, tolerance={4: 5})  # none given for 5: no tolerance
+    assert "servo 5 " in str(err.value) and "servo 4 " not in str(err.value)
+    assert "by 5 ticks (tolerance 0)" in str(err.value)
+    with pytest.raises(SafetyError) as err:
+        jm.start_ramp(present, goal, 0.01, tolerance=4)
+    msg = str(err.value)
+    assert msg.startswith("cannot start: servo 4 ")
+    assert (
+        "present position 995 ticks is outside its tick limits [1000, 3000] by 5 ticks (tolerance 4)" in msg
+    )
+    assert "present position 3005 ticks is outside its tick limits [1000, 3000] by 5 ticks" in msg
+    assert "; servo 5 " in msg and msg.endswith("move it into range or recalibrate")
+
+
+def test_start_ramp_reports_every_servo_that_cannot_start_at_once():
+    jm = JointMap(_two())
+    with pytest.raises(SafetyError) as err:
+        jm.start_ramp({5: 2048.5}, {4: 2048, 5: 2048}, 0.01)
+    msg = str(err.value)
+    assert "servo 4 (index_proximal_x): no present position" in msg
+    assert "servo 5 (middle_proximal_x): present position 2048.5 is not an integer tick" in msg
+    with pytest.raises(SafetyError) as err:
+        jm.start_ramp({4: 2048, 5: 2048}, {5: 4000}, 0.01)
+    msg = str(err.value)
+    assert "servo 4 (index_proximal_x): no first goal" in msg
+    assert "servo 5 (middle_proximal_x): first goal 4000 is outside its tick limits [1000, 3000]" in msg
