@@ -62,6 +62,7 @@ _DRIVE_TESTS = (
 MODULES: dict[str, tuple[str, ...]] = {
     "bridge/jointmap.py": (
         "tests/bridge/test_jointmap.py",
+        "tests/bridge/test_jointmap_mutants.py",
         "tests/bridge/test_drive.py",
         "tests/bridge/test_safety_mutants.py",
     ),
