@@ -134,7 +134,7 @@ def _toml_list(items) -> str:
 def _configure(copy: Path, module: str, tests: tuple[str, ...]) -> None:
     """Append mutmut's settings for this one module to the copy's pyproject.toml."""
     source_root = module.split("/", 1)[0]  # "bridge" or "sim": the package mutmut copies
-    also_copy = sorted({"bridge", "sim", "config"} - {source_root})
+    also_copy = sorted({"bridge", "sim", "config", "tools"} - {source_root})
     config = f"""
 [tool.mutmut]
 source_paths = {_toml_list([source_root])}
