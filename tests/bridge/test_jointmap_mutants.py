@@ -214,6 +214,11 @@ def test_a_servo_tick_clamp_names_its_joint_in_ticks():
         ((4,), ("index_proximal_x",), 2200.0, "ticks")
     ]
     assert servo[0].asked == pytest.approx(2048 + 1.0 / RPT)
+    # servo 5 turns the other way: its joint's top end is below its min tick
+    low = jm.clamp(_q(1.0, "middle_proximal_x"))
+    assert low.goals[5] == 1900
+    assert [(e.kind, e.servo_ids, e.applied) for e in low.events] == [("servo", (5,), 1900.0)]
+    assert low.events[0].asked == pytest.approx(2048 - 1.0 / RPT)
 
 
 def test_each_non_finite_event_names_only_its_own_servos_joints():
@@ -288,3 +293,23 @@ def test_start_ramp_reports_every_servo_that_cannot_start_at_once():
     msg = str(err.value)
     assert "servo 4 (index_proximal_x): no first goal" in msg
     assert "servo 5 (middle_proximal_x): first goal 4000 is outside its tick limits [1000, 3000]" in msg
+
+
+def test_max_step_is_the_whole_number_of_ticks_the_speed_limit_allows():
+    jm = JointMap(_two())
+    dt = 13 * jm.rad_per_tick[0] / jm.speed[0]  # exactly 13 ticks per cycle, up to rounding
+    assert jm.max_step(dt) == {4: 13, 5: 13}
+    assert jm.max_step(1e-6) == {4: 1, 5: 1}  # never less than one tick
+
+
+@pytest.mark.parametrize("present", [True, "2048", 2048.5, math.nan])
+def test_start_ramp_refuses_a_present_position_that_is_not_a_tick(present):
+    jm = JointMap(_two())
+    with pytest.raises(SafetyError, match="is not an integer tick"):
+        jm.start_ramp({4: present, 5: 2048}, {4: 2048, 5: 2048}, 0.01)
+
+
+@pytest.mark.parametrize("present", [2048.0, np.float64(2048.0), np.int32(2048)])
+def test_start_ramp_takes_a_whole_number_present_position(present):
+    jm = JointMap(_two())
+    assert jm.start_ramp({4: present, 5: 2048}, {4: 2048, 5: 2048}, 0.01) == [{4: 2048, 5: 2048}]
