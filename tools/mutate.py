@@ -85,6 +85,13 @@ MODULES: dict[str, tuple[str, ...]] = {
 }
 
 DISABLED_MUTATION_TYPES = ("string.lower", "string.upper")
+# Tests left out of mutation runs: random faults on a real-time emulator thread. Under mutmut's
+# tracing the emulator thread is starved, answers later than any settle time, and a late reply is
+# then read as the next request's answer -- the test fails on the unmutated code.
+DESELECT = (
+    "tests/bridge/test_bus_emulated.py::test_a_lossy_link_never_passes_a_stale_value_as_fresh",
+    "tests/bridge/test_bus_emulated.py::test_late_replies_are_not_taken_for_another_register",
+)
 # Survivors reviewed as equivalent (they cannot change behaviour), one a line:
 #   module | the mutated line, as `mutmut show` prints it after "+" | why
 EQUIVALENTS = Path(__file__).with_name("mutate_equivalents.txt")
@@ -141,7 +148,7 @@ source_paths = {_toml_list([source_root])}
 only_mutate = {_toml_list([module])}
 also_copy = {_toml_list(also_copy)}
 pytest_add_cli_args_test_selection = {_toml_list(tests)}
-pytest_add_cli_args = ["-p", "no:cacheprovider"]
+pytest_add_cli_args = {_toml_list(["-p", "no:cacheprovider", *(f"--deselect={t}" for t in DESELECT)])}
 disable_mutation_types = {_toml_list(DISABLED_MUTATION_TYPES)}
 use_git_change_detection = false
 """
