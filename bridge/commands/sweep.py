@@ -80,7 +80,7 @@ def configure(p: argparse.ArgumentParser) -> None:
         "--dask",
         metavar="ADDRESS",
         default=None,
-        help="run the chunks on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 "
+        help="run the chunks on an existing Dask cluster, e.g. tcp://scheduler:8786 "
         f"(needs {DASK_HINT}, and graspbridge installed on the workers)",
     )
     p.add_argument(
