@@ -33,6 +33,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -93,7 +94,7 @@ DESELECT = (
     "tests/bridge/test_bus_emulated.py::test_late_replies_are_not_taken_for_another_register",
 )
 # Survivors reviewed as equivalent (they cannot change behaviour), one a line:
-#   module | the mutated line, as `mutmut show` prints it after "+" | why
+#   module | the mutated line, as `mutmut show` prints it after "+" (or re:REGEX) | why
 EQUIVALENTS = Path(__file__).with_name("mutate_equivalents.txt")
 
 
@@ -184,9 +185,16 @@ def _results(copy: Path, module: str) -> dict:
     killed = sum(n for s, n in counts.items() if s in KILLED)
     total = sum(n for s, n in counts.items() if s != "skipped")
     reviewed = _equivalents()
+    patterns = [
+        (re.compile(line[3:]), why)
+        for (m, line), why in reviewed.items()
+        if m == module and line[:3] == "re:"
+    ]
     for s in survivors:
         added = [line[1:].strip() for line in s["diff"].splitlines() if line.startswith("+")]
         s["equivalent"] = next((reviewed[(module, a)] for a in added if (module, a) in reviewed), None)
+        if s["equivalent"] is None:  # "re:" entries: one reason for a family of identical mutants
+            s["equivalent"] = next((why for a in added for p, why in patterns if p.search(a)), None)
     equivalent = sum(1 for s in survivors if s["equivalent"])
     survivors.sort(key=lambda s: (s["line"] or 0, s["mutant"]))
     return {
