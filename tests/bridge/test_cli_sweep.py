@@ -258,6 +258,38 @@ def test_a_stopped_million_point_sweep_leaves_complete_rows_in_order(tmp_path, s
     assert peak < 1024, f"peak RSS {peak:.0f} MiB for a million-point grid"  # bounded by the chunk
 
 
+def _children(pid):
+    out = []
+    for stat_file in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat_file.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat_file.parent.name))
+    return out
+
+
+@pytest.mark.slow
+def test_a_local_worker_that_dies_is_one_line_exit_3_and_the_rows_before_it_stay(tmp_path):
+    out = tmp_path / "big.csv"
+    proc = _million_point_sweep(out, "--workers", "2")
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if out.exists() and out.read_text().count("\n") > 300:
+            break
+        time.sleep(0.05)
+    workers = _children(proc.pid)
+    assert workers and proc.poll() is None, proc.communicate()
+    os.kill(workers[0], signal.SIGKILL)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 3, err
+    assert err.count("\n") == 1 and "a worker process died" in err and "Traceback" not in err, err
+    written = int(re.search(r"holds the first ([\d,]+) rows", err).group(1).replace(",", ""))
+    rows = rows_of(out)
+    assert len(rows) == written and [r["scenario"] for r in rows] == [f"default#{i}" for i in range(written)]
+
+
 # --- Dask -----------------------------------------------------------------------------------------
 
 
