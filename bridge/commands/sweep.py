@@ -473,6 +473,7 @@ def run(args: argparse.Namespace) -> int:
             "raise it with --max-scenarios N if you mean it",
             where="--grid",
         )
+    _shared.prepare_simulation()  # a bad GRASPBRIDGE_SIM_BACKEND is bad input too (nothing compiles yet)
     out = check_out_path(args.out, force=args.force)
     if args.dask:
         try:
@@ -484,7 +485,6 @@ def run(args: argparse.Namespace) -> int:
     n_chunks = math.ceil(size / chunk)
     workers = min(args.workers or usable_cores(), n_chunks)
 
-    _shared.prepare_simulation()
     spec = make_spec(base, grid)  # one one-step run: the metrics' column names
     engine = dask_engine(spec, args.dask, args.dask_timeout) if args.dask else local_engine(spec, workers)
     try:
