@@ -35,6 +35,7 @@ import json
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tarfile
@@ -224,6 +225,13 @@ def _mutmut() -> str:
     return exe
 
 
+def _foreground_signals() -> None:
+    """In mutmut's process: SIGINT and SIGTERM as in a foreground shell, so the guard's signal tests
+    mean the same when this tool runs as a background job (which inherits SIGINT ignored)."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _scratch(module: str) -> Path:
     return SCRATCH / module.replace("/", "_").removesuffix(".py")
 
@@ -249,6 +257,7 @@ def run_module(module: str, *, max_children: int, worktree: bool, keep: bool, lo
             env=env,
             stdout=out,
             stderr=subprocess.STDOUT,
+            preexec_fn=_foreground_signals,
         )
     if proc.returncode != 0 or not (copy / "mutants" / (module + ".meta")).exists():
         tail = (copy / "mutmut.log").read_text(encoding="utf-8", errors="replace")[-3000:]

@@ -183,7 +183,20 @@ class _Bus:
         return list(self.result)
 
 
+@pytest.fixture
+def default_signals():
+    """SIGINT and SIGTERM as a foreground process has them (a shell's background job inherits SIGINT
+    ignored, and the guard leaves an ignored signal alone)."""
+    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    yield
+    for sig, handler in saved.items():
+        signal.signal(sig, handler)
+
+
 @pytest.mark.timeout(10)
+@pytest.mark.usefixtures("default_signals")
 def test_a_second_ctrl_c_during_torque_off_does_not_abort_it():
     # the first bus gets a SIGINT while turning torque off: the second must still be turned off
     first = _Bus(during=lambda: os.kill(os.getpid(), signal.SIGINT))
@@ -230,6 +243,7 @@ def test_a_guard_outside_the_main_thread_leaves_the_signal_handlers_alone():
 
 
 @pytest.mark.timeout(10)
+@pytest.mark.usefixtures("default_signals")
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_inside_the_guard_a_signal_is_a_stop_request_naming_it(sig):
     with TorqueGuard([_Bus()]):
