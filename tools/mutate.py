@@ -53,6 +53,7 @@ _BUS_TESTS = (
     "tests/bridge/test_bus_sdk.py",
     "tests/bridge/test_bus_emulated.py",
     "tests/bridge/test_safety_mutants.py",
+    "tests/bridge/test_bus_mutants.py",
 )
 _DRIVE_TESTS = (
     "tests/bridge/test_drive.py",
