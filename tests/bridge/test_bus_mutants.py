@@ -189,3 +189,58 @@ def test_check_faults_names_the_servo_and_every_fault():
         "servo 1 reports overload, overheating",
         "servo 1 reports overheating, overload",
     )
+
+
+class _CountingBus(MockBus):
+    """A mock that counts how often the base asks it to settle the line."""
+
+    settles = 0
+
+    def _settle(self) -> None:
+        self.settles += 1
+        super()._settle()
+
+
+def test_an_unacknowledged_write_spends_the_budget_counts_it_and_settles_the_next_transaction():
+    bus = _CountingBus("mock", 1_000_000, dict.fromkeys((1, 2), XL), clock=ManualClock(), retries=2).open()
+    bus.silence(2)
+    with pytest.raises(BusTimeoutError) as err:
+        bus.set_torque([2], True)
+    assert str(err.value) == "torque on not acknowledged by servo(s) 2 (no reply (timeout))"
+    assert (bus.stats.packets_sent, bus.stats.retries, bus.stats.attempt_failures[2]) == (3, 2, 3)
+    assert bus.settles == 0
+    bus.read_positions([1])  # the line may still carry late replies to the failed tries
+    assert bus.settles == 1
+    bus.read_positions([1])  # a clean transaction: nothing to settle any more
+    assert bus.settles == 1
+
+
+def test_a_read_that_needed_a_retry_settles_the_next_transaction_and_a_clean_one_does_not():
+    bus = _CountingBus("mock", 1_000_000, dict.fromkeys((1, 2), XL), clock=ManualClock(), retries=2).open()
+    bus.read_positions()
+    bus.read_positions()
+    assert bus.settles == 0
+    bus.fail_reads(1, 1)  # one failed try, then an answer
+    r = bus.read_positions()
+    assert r[1].ok and r[1].attempts == 2 and bus.settles == 0
+    bus.read_positions()
+    assert bus.settles == 1
+    bus.read_positions()
+    assert bus.settles == 1
+
+
+def test_reads_touch_only_the_servos_named_and_name_an_unknown_one():
+    bus = _bus(n=3)
+    assert list(bus.read_positions([3, 1])) == [3, 1]
+    assert bus.stats.packets_sent == 1
+    with pytest.raises(BusError) as err:
+        bus.read_positions([1, 99])
+    assert err.value.servo_id == 99
+    assert str(err.value) == "servo 99 is not on the bus on mock (servos: [1, 2, 3])"
+
+
+def test_a_failed_read_says_why():
+    bus = _bus()
+    bus.fail_reads(1, None, reason="checksum mismatch")
+    r = bus.read_positions()[1]
+    assert (r.ok, r.error, r.attempts) == (False, "checksum mismatch", 3)
