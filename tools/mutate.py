@@ -21,6 +21,8 @@ Settings, and why:
   each mutant, only the selected tests that reach the mutated function.
 - ``string.lower``/``string.upper`` mutants are off: they only re-case a literal that the
   ``string.wrap`` mutant (``"x"`` -> ``"XXxXX"``) already changes, so they add no power, only runs.
+- A mutant's CPU-time limit is ``4 x (its tests' time + 5 s)`` (mutmut's default is 30 x): a mutant
+  that makes the code loop forever counts as killed (timeout) within a minute or two, not ten.
 - ``--max-children`` defaults to 1 (the machine is shared); ``PYTHONPATH`` points subprocesses that a
   test starts (``python -m bridge ...``) at the mutated copy too, so those tests can kill mutants.
 
@@ -154,6 +156,8 @@ pytest_add_cli_args_test_selection = {_toml_list(tests)}
 pytest_add_cli_args = {_toml_list(["-p", "no:cacheprovider", *(f"--deselect={t}" for t in DESELECT)])}
 disable_mutation_types = {_toml_list(DISABLED_MUTATION_TYPES)}
 use_git_change_detection = false
+timeout_multiplier = 2.0
+timeout_constant = 5.0
 """
     with open(copy / "pyproject.toml", "a", encoding="utf-8") as f:
         f.write(config)
