@@ -12,6 +12,7 @@ import pytest
 
 from bridge.buses.base import BusStats, Reading, fresh_values
 from bridge.buses.mock import ManualClock, MockBus
+from bridge.buses.registry import create_bus
 from bridge.errors import BusError, BusTimeoutError, SafetyError, ServoFaultError
 from bridge.servo_models import get_model
 
@@ -244,3 +245,21 @@ def test_a_failed_read_says_why():
     bus.fail_reads(1, None, reason="checksum mismatch")
     r = bus.read_positions()[1]
     assert (r.ok, r.error, r.attempts) == (False, "checksum mismatch", 3)
+
+
+def test_construction_keeps_the_budget_and_timeout_and_names_bad_servos():
+    bus = MockBus("mock", 1_000_000, {1: XL}, timeout_s=0.02)
+    assert bus.retries == 2 and bus.timeout_s == 0.02  # the default budget is 2 (README)
+    assert MockBus("mock", 1_000_000, {1: XL}, safe_ranges={1: (2000, 2000)}).safe_ranges == {1: (2000, 2000)}
+    with pytest.raises(BusError) as err:
+        MockBus("mock", 1_000_000, {300: XL})
+    assert err.value.servo_id == 300
+    with pytest.raises(BusError) as err:
+        MockBus("mock", 1_000_000, {"one": XL})
+    assert err.value.servo_id is None
+    with pytest.raises(BusError) as err:
+        MockBus("mock", 1_000_000, {1: XL}, safe_ranges={1: (1000, 2000), 7: (1000, 2000)})
+    assert err.value.servo_id == 7
+    with pytest.raises(BusError) as err:
+        create_bus("dynamixel2", "loop://", 1_000_000, {3: "ax-12a"})
+    assert err.value.servo_id == 3 and "speaks dynamixel1" in str(err.value)
