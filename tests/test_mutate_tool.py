@@ -1,0 +1,49 @@
+"""tools/mutate.py (the on-demand mutation job) stays runnable: every module and test file it names
+exists, its reviewed-equivalents file parses, and it needs mutmut only when it runs."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tools"))
+try:
+    import mutate
+finally:
+    sys.path.pop(0)
+
+
+def test_every_module_and_test_file_exists():
+    assert mutate.MODULES
+    for module, tests in mutate.MODULES.items():
+        assert (ROOT / module).is_file(), module
+        assert tests, module
+        for t in tests:
+            assert (ROOT / t).is_file(), (module, t)
+    for node in mutate.DESELECT:
+        assert (ROOT / node.split("::")[0]).is_file(), node
+
+
+def test_the_reviewed_equivalents_parse_and_name_configured_modules():
+    entries = mutate._equivalents()
+    assert entries
+    for (module, line), why in entries.items():
+        assert module in mutate.MODULES, module
+        assert line and why, (module, line)
+        if line.startswith("re:"):
+            re.compile(line[3:])
+
+
+def test_list_runs_without_mutmut():
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "mutate.py"), "--list"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert "bridge/jointmap.py: tests/bridge/test_jointmap.py" in out
+
+
+def test_the_scratch_directory_is_git_ignored():
+    assert "/.mutation/" in (ROOT / ".gitignore").read_text().splitlines()
