@@ -28,9 +28,12 @@ points the palm past the object — the failure the paper reports.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from .kinematics import euler_to_matrix
+from .infra.jit import jit
+from .kinematics import euler_into
 
 _ANTIPARALLEL = 1e-9
 _NO_UP = 1e-6
@@ -38,91 +41,101 @@ _NO_TARGET = 1e-9
 _NEGLIGIBLE = 1e-12  # rad: a turn this small is skipped (the frame is left exactly as it is)
 _LEVEL = 1e-9  # m: the object counts as level with the palm in y (or x) for Algorithm 4
 
-# Vectors are component-first, (3, n): rows x, y, z. A rotation is (3, 3, n): [i, j] = R_ij.
+# A rotation r is (3, 3), palm frame -> world: its columns are the palm's x, y and forward z axes.
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product over axis 0 of component-first arrays (broadcasting the rest)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-    return out
+@jit
+def rotate_about(r, k0, k1, k2, angle):
+    """``Rodrigues(k, angle) @ r`` in place: turn the frame ``r`` about the unit world axis ``k`` by
+    ``angle`` rad, right-handed."""
+    c, s = math.cos(angle), math.sin(angle)
+    omc = 1.0 - c
+    for j in range(3):
+        r0, r1, r2 = r[0, j], r[1, j], r[2, j]
+        kd = k0 * r0 + k1 * r1 + k2 * r2
+        x0 = k1 * r2 - k2 * r1
+        x1 = k2 * r0 - k0 * r2
+        x2 = k0 * r1 - k1 * r0
+        r[0, j] = c * r0 + s * x0 + omc * k0 * kd
+        r[1, j] = c * r1 + s * x1 + omc * k1 * kd
+        r[2, j] = c * r2 + s * x2 + omc * k2 * kd
 
 
-def rotate_about(rot: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """``Rodrigues(axis, angle) @ R``: turn the frames ``rot`` (3, 3, n) about unit ``axis`` (3, n)
-    (world) by ``angle`` (n,) rad, right-handed."""
-    c, s = np.cos(angle), np.sin(angle)
-    k = axis[:, None, :]  # (3, 1, n): broadcast over the columns of R
-    k_dot = (k * rot).sum(axis=0)  # (3 columns, n): k · column
-    return c * rot + s * _cross(k, rot) + (1.0 - c) * k * k_dot
+@jit
+def aim_error(r, palm, obj):
+    """rad: the angle between the palm's forward axis (column 2 of ``r``) and the direction to the
+    object."""
+    f0, f1, f2 = r[0, 2], r[1, 2], r[2, 2]
+    d0, d1, d2 = obj[0] - palm[0], obj[1] - palm[1], obj[2] - palm[2]
+    x0, x1, x2 = f1 * d2 - f2 * d1, f2 * d0 - f0 * d2, f0 * d1 - f1 * d0
+    return math.atan2(math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), f0 * d0 + f1 * d1 + f2 * d2)
 
 
-def aim_error(rot: np.ndarray, palm: np.ndarray, obj: np.ndarray) -> np.ndarray:
-    """``(B,)`` rad: angle between the palm's forward axis and the direction to the object.
-    ``rot``: ``(B, 3, 3)``; ``palm``, ``obj``: ``(B, 3)`` (the State's layout)."""
-    f = rot[:, :, 2].T
-    d = (obj - palm).T
-    cross = _cross(f, d)
-    return np.arctan2(np.sqrt((cross * cross).sum(axis=0)), (f * d).sum(axis=0))
-
-
-def aim_step(
-    rot: np.ndarray, palm: np.ndarray, obj: np.ndarray, max_angle: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """One ``rotation: aim`` update, component-first: ``(new rotation (3, 3, n), changed (n,) bool)``.
-
-    ``rot``: ``(3, 3, n)``; ``palm``, ``obj``: ``(3, n)`` m; ``max_angle``: ``(n,)`` rad this step
-    (aim_rate·dt; 0 leaves a scenario's palm alone).
-    """
-    f = rot[:, 2]
-    d = obj - palm
-    dist = np.sqrt((d * d).sum(axis=0))
-    d = d / np.maximum(dist, _NO_TARGET)
-    cross = _cross(f, d)
-    sin_t = np.sqrt((cross * cross).sum(axis=0))
-    cos_t = (f * d).sum(axis=0)
+@jit
+def aim_step(r, palm, obj, max_angle):
+    """One ``rotation: aim`` update of the frame ``r`` in place (shortest arc, then roll), at most
+    ``max_angle`` rad each (aim_rate·dt; 0 leaves the palm alone). Returns whether it turned."""
+    f0, f1, f2 = r[0, 2], r[1, 2], r[2, 2]
+    d0, d1, d2 = obj[0] - palm[0], obj[1] - palm[1], obj[2] - palm[2]
+    dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    scale = max(dist, _NO_TARGET)
+    d0, d1, d2 = d0 / scale, d1 / scale, d2 / scale
+    x0, x1, x2 = f1 * d2 - f2 * d1, f2 * d0 - f0 * d2, f0 * d1 - f1 * d0
+    sin_t = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    cos_t = f0 * d0 + f1 * d1 + f2 * d2
     flip = sin_t < _ANTIPARALLEL
-    axis = np.where(flip, rot[:, 1], cross / np.where(flip, 1.0, sin_t))
-    turn = np.minimum(np.arctan2(sin_t, cos_t), max_angle)
-    turn = np.where((dist > _NO_TARGET) & (turn > _NEGLIGIBLE) & ~(flip & (cos_t > 0.0)), turn, 0.0)
-    turned = turn > 0.0
-    if turned.any():
-        rot = rotate_about(rot, axis, turn)
-        f = rot[:, 2]
+    if flip:  # antiparallel: turn about the palm's own +y (the finger direction)
+        k0, k1, k2 = r[0, 1], r[1, 1], r[2, 1]
+    else:
+        k0, k1, k2 = x0 / sin_t, x1 / sin_t, x2 / sin_t
+    turn = min(math.atan2(sin_t, cos_t), max_angle)
+    turned = dist > _NO_TARGET and turn > _NEGLIGIBLE and not (flip and cos_t > 0.0)
+    if turned:
+        rotate_about(r, k0, k1, k2, turn)
+        f0, f1, f2 = r[0, 2], r[1, 2], r[2, 2]
     # roll: the palm's +y toward world up, projected onto the plane ⟂ forward
-    proj = -f[1] * f
-    proj[1] += 1.0
-    y = rot[:, 1]
-    beta = np.arctan2((_cross(y, proj) * f).sum(axis=0), (y * proj).sum(axis=0))
-    roll = np.clip(beta, -max_angle, max_angle)
-    roll = np.where((np.sqrt((proj * proj).sum(axis=0)) > _NO_UP) & (np.abs(roll) > _NEGLIGIBLE), roll, 0.0)
-    rolled = roll != 0.0
-    if rolled.any():
-        rot = rotate_about(rot, f, roll)
-    return rot, turned | rolled
+    p0, p1, p2 = -f1 * f0, -f1 * f1, -f1 * f2
+    p1 += 1.0
+    y0, y1, y2 = r[0, 1], r[1, 1], r[2, 1]
+    c0, c1, c2 = y1 * p2 - y2 * p1, y2 * p0 - y0 * p2, y0 * p1 - y1 * p0
+    beta = math.atan2(c0 * f0 + c1 * f1 + c2 * f2, y0 * p0 + y1 * p1 + y2 * p2)
+    roll = min(max(beta, -max_angle), max_angle)
+    rolled = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2) > _NO_UP and abs(roll) > _NEGLIGIBLE
+    if rolled:
+        rotate_about(r, f0, f1, f2, roll)
+    return turned or rolled
 
 
-def paper_step(
-    euler: np.ndarray,
-    start_forward: np.ndarray,
-    palm: np.ndarray,
-    obj: np.ndarray,
-    step_angle: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """One ``rotation: paper`` (Algorithm 4) update: new Euler angles ``(n, 3)`` and rotation
-    ``(3, 3, n)``.
+@jit
+def paper_step(euler, fwd, palm, obj, step_angle, r):
+    """One ``rotation: paper`` (Algorithm 4) update: the Euler angles ``euler`` (3,) [palm_rx, palm_ry,
+    palm_rz] in place, and ``r`` rebuilt from them. ``fwd``: the hand's forward vector at t = 0.
+    Returns whether an angle changed."""
+    b0, b1, b2 = obj[0] - palm[0], obj[1] - palm[1], obj[2] - palm[2]
+    a0, a1, a2 = fwd[0], fwd[1], fwd[2]
+    x0, x1, x2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+    theta = math.atan2(math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), a0 * b0 + a1 * b1 + a2 * b2)
+    changed = False
+    for i in range(2):
+        toward = -b1 if i == 0 else b0  # below -> +rx; larger x -> +ry
+        sign = 0.0 if abs(toward) < _LEVEL else (1.0 if toward > 0.0 else -1.0)
+        left = max(theta - abs(euler[i]), 0.0)
+        new = euler[i] + sign * min(step_angle, left)
+        changed = changed or new != euler[i]
+        euler[i] = new
+    euler_into(euler[0], euler[1], euler[2], r)
+    return changed
 
-    ``euler``: ``(n, 3)`` [palm_rx, palm_ry, palm_rz] rad; ``start_forward``: ``(3, n)`` the hand's
-    forward vector at t = 0; ``palm``, ``obj``: ``(3, n)``; ``step_angle``: ``(n,)`` rad (0: no change).
-    """
-    b = obj - palm
-    cross = _cross(start_forward, b)
-    theta = np.arctan2(np.sqrt((cross * cross).sum(axis=0)), (start_forward * b).sum(axis=0))
-    toward = np.stack([-b[1], b[0]], axis=-1)  # below -> +rx; larger x -> +ry
-    sign = np.where(np.abs(toward) < _LEVEL, 0.0, np.sign(toward))
-    left = np.maximum(theta[:, None] - np.abs(euler[:, :2]), 0.0)
-    out = euler.copy()
-    out[:, :2] += sign * np.minimum(step_angle[:, None], left)
-    return out, euler_to_matrix(out).transpose(1, 2, 0)
+
+@jit
+def _aim_error_batch(rot, palm, obj, out):
+    for b in range(rot.shape[0]):
+        out[b] = aim_error(rot[b], palm[b], obj[b])
+
+
+def aim_errors(rot, palm, obj) -> np.ndarray:
+    """``(B,)`` rad, :func:`aim_error` over a batch: ``rot`` ``(B, 3, 3)``, ``palm``, ``obj`` ``(B, 3)``."""
+    rot, palm, obj = (np.ascontiguousarray(x, dtype=float) for x in (rot, palm, obj))
+    out = np.empty(rot.shape[0])
+    _aim_error_batch(rot, palm, obj, out)
+    return out

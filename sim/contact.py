@@ -23,86 +23,111 @@ Resolution:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from .forces import norm3
+from .infra.jit import jit
 from .names import HAND_PARTICLES, OBJECT_INDEX
 
 N_HAND = len(HAND_PARTICLES)
-THUMB = np.array([i for i, n in enumerate(HAND_PARTICLES) if n.startswith("thumb_")])
-OPPOSING = np.array([i for i, n in enumerate(HAND_PARTICLES) if n != "palm" and not n.startswith("thumb_")])
-# Columns 0..2 of the collided array are the palm and the thumb (they back the object), 3..14 the fingers.
-_BACK = slice(0, THUMB.max() + 1)
-_FRONT = slice(OPPOSING.min(), N_HAND)
-assert list(THUMB) == [1, 2] and list(OPPOSING) == list(range(3, N_HAND))
+# Hand particles 0..2 are the palm and the thumb (they back the object), 3..14 the opposing fingers.
+BACK = 3
+assert all(n == "palm" or n.startswith("thumb_") for n in HAND_PARTICLES[:BACK])
+assert not any(n.startswith("thumb_") for n in HAND_PARTICLES[BACK:])
 
 
-def gaps_components(model, pos: np.ndarray) -> np.ndarray:
-    """Surface gaps ``(B, 15)`` (m) of the hand particles to the object; ``pos``: ``(3, B, 16)``."""
-    d = pos[:, :, :N_HAND] - pos[:, :, OBJECT_INDEX, None]
-    d *= d
-    out = d[0] + d[1]
-    out += d[2]
-    np.sqrt(out, out=out)
-    out -= model.reach
-    return out
+@jit
+def contacts(p, pos, gap, col):
+    """Surface gaps ``gap`` (15,) of the hand particles to the object and the contact flags ``col``
+    (16,): hand particle within its epsilon; the last (the object): any of them. ``pos``: (16, 3)."""
+    any_contact = False
+    for i in range(N_HAND):
+        d0 = pos[i, 0] - pos[OBJECT_INDEX, 0]
+        d1 = pos[i, 1] - pos[OBJECT_INDEX, 1]
+        d2 = pos[i, 2] - pos[OBJECT_INDEX, 2]
+        gap[i] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - p.reach[i]
+        col[i] = gap[i] < p.eps[i]
+        any_contact = any_contact or col[i]
+    col[OBJECT_INDEX] = any_contact
 
 
-def gaps(model, pos: np.ndarray) -> np.ndarray:
-    """Surface gaps ``(B, 15)`` (m) of the hand particles to the object; ``pos``: ``(B, 16, 3)``."""
-    return gaps_components(model, np.asarray(pos).transpose(2, 0, 1))
+@jit
+def held(col):
+    """The force-closure proxy: the palm or the thumb, and at least one opposing finger, touch the
+    object, so it is caught between them. ``col``: the 16 contact flags."""
+    back = False
+    for i in range(BACK):
+        back = back or col[i]
+    front = False
+    for i in range(BACK, N_HAND):
+        front = front or col[i]
+    return back and front
 
 
-def contact_flags(model, gap: np.ndarray) -> np.ndarray:
-    """``(B, 16)`` bool: hand particle within its epsilon; the last column (object): any of them."""
-    out = np.empty((gap.shape[0], N_HAND + 1), dtype=bool)
-    np.less(gap, model.eps, out=out[:, :N_HAND])
-    out[:, N_HAND] = out[:, :N_HAND].any(axis=1)
-    return out
+@jit
+def may_reach(p, vp, vo, gap):
+    """The object could reach a hand sphere within two steps, so :func:`cancel_into_hand` may act:
+    bound on the relative speed |v_object| + |v_palm| + ``speed_bound`` (phalanges turning about the
+    palm)."""
+    speed = norm3(vo[0], vo[1], vo[2]) + norm3(vp[0], vp[1], vp[2]) + p.speed_bound
+    g_min, eps_max = gap[0], p.eps[0]
+    for i in range(1, N_HAND):
+        g_min = min(g_min, gap[i])
+        eps_max = max(eps_max, p.eps[i])
+    return g_min < speed * (2.0 * p.dt) + eps_max
 
 
-def held(collided: np.ndarray) -> np.ndarray:
-    """``(B,)`` bool, the force-closure proxy: the palm or the thumb, and at least one opposing finger,
-    touch the object, so it is caught between them."""
-    return collided[:, _BACK].any(axis=1) & collided[:, _FRONT].any(axis=1)
-
-
-def may_reach(model, v_palm: np.ndarray, v_obj: np.ndarray, gap: np.ndarray) -> np.ndarray:
-    """``(B,)`` bool: the object could reach a hand sphere within two steps, so
-    :func:`cancel_into_hand` may act. ``v_palm``, ``v_obj``: ``(3, B)``; bound on the relative speed:
-    |v_object| + |v_palm| + ``model.speed_bound`` (phalanges turning about the palm)."""
-    speed = np.sqrt((v_obj * v_obj).sum(axis=0)) + np.sqrt((v_palm * v_palm).sum(axis=0)) + model.speed_bound
-    return gap.min(axis=1) < speed * (2.0 * model.dt) + model.eps_max
-
-
-def cancel_into_hand(
-    pos: np.ndarray,
-    vel: np.ndarray,
-    gap: np.ndarray,
-    obj_force: np.ndarray,
-    palm_vel_next: np.ndarray,
-    mass: np.ndarray,
-    dt: np.ndarray,
-) -> np.ndarray:
-    """Force ``(3, n)`` (N) on the object that cancels its velocity into hand spheres.
-
-    Component-first arrays: ``pos``, ``vel``: ``(3, n, 16)`` this step's positions and velocities;
-    ``gap``: ``(n, 15)``; ``obj_force``: ``(3, n)`` the object's other forces this step;
-    ``palm_vel_next``: ``(3, n)`` the palm's velocity after this step (all hand spheres move with it);
-    ``mass``: ``(n,)`` object mass (kg); ``dt``: ``(n,)`` s.
+@jit
+def cancel_into_hand(p, pos, gap, vp, vo, f_palm, f_obj_total, stored):
+    """Algorithm 5 for the object: the force that cancels its velocity into hand spheres, added to
+    ``f_obj_total`` and ``stored``.
 
     This step's moves are already fixed by explicit Euler (old velocities), so the contact acts on the
     next move: with ``g'`` the gap after this step's move (object and palm each moving by their current
-    velocity; the hand spheres move with the palm), ``v'`` the object's velocity after it and
-    ``u = (v' − v_palm') · n_i`` the normal approach speed (n_i from the sphere's centre to the
-    object's), the part of u that would close more than the gap is removed:
-    ``ΔF = −m · min(0, u + max(g', 0)/dt) · n_i / dt``. It only ever pushes the object out.
+    velocity; the hand spheres move with the palm), ``v'`` the object's velocity after it (from its
+    other forces ``f_obj_total``) and ``u = (v' − v_palm') · n_i`` the normal approach speed (n_i from
+    the sphere's centre to the object's; ``v_palm'`` from ``f_palm``), the part of u that would close
+    more than the gap is removed: ``ΔF = −m · min(0, u + max(g', 0)/dt) · n_i / dt``. It only ever
+    pushes the object out. ``pos``: (16, 3); ``gap``: (15,).
     """
-    normal = pos[:, :, OBJECT_INDEX, None] - pos[:, :, :N_HAND]  # (3, n, 15)
-    normal /= np.maximum(np.sqrt((normal * normal).sum(axis=0)), 1e-12)
-    gap_next = (
-        gap + (((vel[:, :, OBJECT_INDEX] - vel[:, :, 0])[:, :, None]) * normal).sum(axis=0) * dt[:, None]
-    )
-    v_pred = vel[:, :, OBJECT_INDEX] + obj_force * (dt / mass)
-    rel = ((v_pred - palm_vel_next)[:, :, None] * normal).sum(axis=0)
-    into = np.minimum(rel + np.maximum(gap_next, 0.0) / dt[:, None], 0.0)  # (n, 15)
-    return -(mass / dt) * (into * normal).sum(axis=2)
+    dt, m_o = p.dt, p.object_mass
+    dt_m, dt_mh = dt / m_o, dt / p.palm_mass
+    u0 = vo[0] + f_obj_total[0] * dt_m - (vp[0] + f_palm[0] * dt_mh)
+    u1 = vo[1] + f_obj_total[1] * dt_m - (vp[1] + f_palm[1] * dt_mh)
+    u2 = vo[2] + f_obj_total[2] * dt_m - (vp[2] + f_palm[2] * dt_mh)
+    s0 = s1 = s2 = 0.0
+    for i in range(N_HAND):
+        n0 = pos[OBJECT_INDEX, 0] - pos[i, 0]
+        n1 = pos[OBJECT_INDEX, 1] - pos[i, 1]
+        n2 = pos[OBJECT_INDEX, 2] - pos[i, 2]
+        length = max(norm3(n0, n1, n2), 1e-12)
+        n0, n1, n2 = n0 / length, n1 / length, n2 / length
+        closing = (vo[0] - vp[0]) * n0 + (vo[1] - vp[1]) * n1 + (vo[2] - vp[2]) * n2
+        gap_next = gap[i] + closing * dt
+        into = min(u0 * n0 + u1 * n1 + u2 * n2 + max(gap_next, 0.0) / dt, 0.0)
+        s0 += into * n0
+        s1 += into * n1
+        s2 += into * n2
+    k = -(m_o / dt)
+    f_obj_total[0] += k * s0
+    f_obj_total[1] += k * s1
+    f_obj_total[2] += k * s2
+    stored[0] += k * s0
+    stored[1] += k * s1
+    stored[2] += k * s2
+
+
+@jit
+def _held_batch(collided, out):
+    for b in range(collided.shape[0]):
+        out[b] = held(collided[b])
+
+
+def held_all(collided) -> np.ndarray:
+    """``(B,)`` bool, :func:`held` over a batch of ``(B, 16)`` contact flags."""
+    c = np.ascontiguousarray(collided, dtype=np.bool_)
+    out = np.empty(c.shape[0], dtype=np.bool_)
+    _held_batch(c, out)
+    return out

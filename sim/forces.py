@@ -38,149 +38,116 @@ paper counted it twice via inst and switched the ground off instead). ``inst``: 
 step both velocities are set to the common, momentum-weighted velocity by a force (the paper's one-loop
 correction), so they move together from then on.
 
-Vectors are component-first ``(3, B)`` arrays (rows x, y, z), the layout the step works in.
+Each function is one scenario's: ``p`` is its ``Model.par`` record, vectors are (3,) arrays, and the
+force is written into ``out``.
 """
 
 from __future__ import annotations
 
-import numpy as np
+import math
+
+from .infra.jit import jit
 
 CARRY_TIME_CONSTANT = 0.1  # s, the carry controller's position time constant
 
 
-def _norm(v: np.ndarray) -> np.ndarray:
-    return np.sqrt((v * v).sum(axis=0))
+@jit
+def norm3(x, y, z):
+    return math.sqrt(x * x + y * y + z * z)
 
 
-def object_external(
-    model,
-    obj: np.ndarray,
-    v_obj: np.ndarray,
-    ground_on: np.ndarray,
-    *,
-    coupled: np.ndarray | None = None,
-    lifting: np.ndarray | None = None,
-) -> np.ndarray:
-    """Gravity, the ground spring and ground friction on the object, ``(3, B)`` N (see the module doc).
+@jit
+def object_external(p, obj, vo, ground_on, coupled, lifting, out):
+    """Gravity, the ground spring and ground friction on the object (N) into ``out``.
 
-    ``coupled`` (B,) bool: the object is held, so the mass that moves with it is m_h + m_o (else
-    m_o); ``lifting`` (B,) bool: the phase is lift, so the arm's lift force also pushes that held
-    body. Both only enter the end-of-step velocity the spring's damping acts on; default: the object
-    alone.
+    ``coupled``: the object is held, so the mass that moves with it is m_h + m_o (else m_o);
+    ``lifting``: the phase is lift, so the arm's lift force also pushes that held body. Both only
+    enter the end-of-step velocity the spring's damping acts on.
     """
-    force = model.weight_c.copy()
-    dt = model.dt
-    depth = model.object_radius - (obj[1] + v_obj[1] * dt)  # below the ground after this step's move
-    touching = ground_on & (depth > 0.0)
-    if touching.tobytes().count(1):
-        if coupled is None:
-            m, other = model.object_mass, force[1]
-        else:
-            m = np.where(coupled, model.total_mass, model.object_mass)
-            if lifting is None:
-                other = force[1] + np.zeros(model.batch)
-            else:
-                other = force[1] + np.where(coupled & lifting, model.lift_force, 0.0)
+    dt = p.dt
+    out[0], out[1], out[2] = 0.0, p.object_mass * p.gravity_y, 0.0
+    depth = p.object_radius - (obj[1] + vo[1] * dt)  # below the ground after this step's move
+    if ground_on and depth > 0.0:
+        m = p.palm_mass + p.object_mass if coupled else p.object_mass
+        other = out[1] + (p.lift_force if coupled and lifting else 0.0)
         # F = k·d' − c·v' with v' = v + (F_other + F)·dt/m, solved for F (backward Euler in y)
-        damping = model.spring_damping
-        spring = (model.spring_k * depth - damping * (v_obj[1] + other * dt / m)) / (1.0 + damping * dt / m)
-        spring = np.maximum(spring, 0.0) * touching
-        force[1] += spring
-        vx, vz = v_obj[0], v_obj[2]
-        speed = np.sqrt(vx * vx + vz * vz)
-        friction = np.minimum(model.ground_friction * spring, m * speed / dt)
-        friction /= np.maximum(speed, 1e-12)
-        force[0] -= friction * vx
-        force[2] -= friction * vz
-    return force
+        c = p.spring_damping
+        spring = max((p.spring_k * depth - c * (vo[1] + other * dt / m)) / (1.0 + c * dt / m), 0.0)
+        out[1] += spring
+        speed = math.sqrt(vo[0] * vo[0] + vo[2] * vo[2])
+        friction = min(p.ground_friction * spring, m * speed / dt) / max(speed, 1e-12)
+        out[0] -= friction * vo[0]
+        out[2] -= friction * vo[2]
 
 
-def approach_force(
-    model, palm: np.ndarray, v_palm: np.ndarray, obj: np.ndarray, v_obj: np.ndarray, forward: np.ndarray
-) -> np.ndarray:
-    """The arm pushing the palm toward the object without overshoot, ``(3, B)`` N.
+@jit
+def approach_force(p, forward, palm, vp, obj, vo, out):
+    """The arm pushing the palm toward the object without overshoot (N) into ``out``.
 
-    ``forward``: ``(3, B)`` the palm's forward axis. With ``rotation: aim`` the top speed is scaled by
+    ``forward``: the palm's forward axis. With ``rotation: aim`` the top speed is scaled by
     ``max(0, cos(aim error))``, so a palm facing away first turns, then reaches (it cannot arrive
     back first); ``rotation: paper`` moves at full speed whatever the palm faces, as the paper does.
     """
-    dt = model.dt
-    d = (obj + v_obj * dt) - (palm + v_palm * dt)
-    dist = _norm(d)
-    gap = dist - model.reach[:, 0]
-    top = model.approach_speed
-    if not model.all_paper_rotation:
-        facing = (forward * d).sum(axis=0) / np.maximum(dist, 1e-12)
-        top = np.where(model.rotation_paper, top, top * np.maximum(facing, 0.0))
-    speed = np.minimum(top, 0.5 * np.maximum(gap, 0.0) / dt)
-    return model.palm_mass * (d * (speed / np.maximum(dist, 1e-12)) - v_palm) / dt
+    dt = p.dt
+    for i in range(3):
+        out[i] = (obj[i] + vo[i] * dt) - (palm[i] + vp[i] * dt)  # d, then the force
+    dist = norm3(out[0], out[1], out[2])
+    top = p.approach_speed
+    if not p.rotation_paper:
+        facing = (forward[0] * out[0] + forward[1] * out[1] + forward[2] * out[2]) / max(dist, 1e-12)
+        top = top * max(facing, 0.0)
+    speed = min(top, 0.5 * max(dist - p.reach[0], 0.0) / dt)
+    per = speed / max(dist, 1e-12)
+    for i in range(3):
+        out[i] = p.palm_mass * (out[i] * per - vp[i]) / dt
 
 
-def stop_force(model, v_palm: np.ndarray) -> np.ndarray:
-    """Algorithm 5's cancellation ``−m·v/dt``: the palm's velocity becomes 0, ``(3, B)`` N."""
-    return v_palm * (-model.palm_mass / model.dt)
+@jit
+def stop_force(p, vp, out):
+    """Algorithm 5's cancellation ``−m·v/dt``: the palm's velocity becomes 0 (N), into ``out``."""
+    for i in range(3):
+        out[i] = vp[i] * (-p.palm_mass / p.dt)
 
 
-def lift_force(model) -> np.ndarray:
-    """The arm's lift force, ``hand.lift_force`` along +y, ``(3, B)`` N."""
-    out = np.zeros((3, model.batch))
-    out[1] = model.lift_force
-    return out
+@jit
+def lift_force(p, out):
+    """The arm's lift force, ``hand.lift_force`` along +y (N), into ``out``."""
+    out[0], out[1], out[2] = 0.0, p.lift_force, 0.0
 
 
-def carry_force(
-    model,
-    palm: np.ndarray,
-    v_palm: np.ndarray,
-    target: np.ndarray,
-    held: np.ndarray,
-    obj_external: np.ndarray,
-    *,
-    all_held: bool = False,
-) -> np.ndarray:
-    """The arm carrying (or holding) the palm at ``target`` (``(3, B)``), ``(3, B)`` N, capped at
+@jit
+def carry_force(p, target, palm, vp, held, f_obj, out):
+    """The arm carrying (or holding) the palm at ``target`` (N) into ``out``, capped at
     ``hand.lift_force``. When ``held`` the controlled mass is m_h + m_o and the object's external force
-    is compensated (``all_held``: every scenario is, which skips the selects)."""
-    dt = model.dt
-    e = target - (palm + v_palm * dt)
-    dist = _norm(e)
-    speed = np.minimum(model.carry_speed, dist / CARRY_TIME_CONSTANT)
-    v_des = e * (speed / np.maximum(dist, 1e-12))
-    if all_held:
-        force = model.total_mass * (v_des - v_palm) / dt - obj_external
-    else:
-        mass = np.where(held, model.total_mass, model.palm_mass)
-        force = mass * (v_des - v_palm) / dt - np.where(held, obj_external, 0.0)
-    return force * np.minimum(1.0, model.lift_force / np.maximum(_norm(force), 1e-12))
+    ``f_obj`` is compensated."""
+    dt = p.dt
+    for i in range(3):
+        out[i] = target[i] - (palm[i] + vp[i] * dt)  # e, then the force
+    dist = norm3(out[0], out[1], out[2])
+    per = min(p.carry_speed, dist / CARRY_TIME_CONSTANT) / max(dist, 1e-12)
+    m = p.palm_mass + p.object_mass if held else p.palm_mass
+    for i in range(3):
+        out[i] = m * (out[i] * per - vp[i]) / dt
+        if held:
+            out[i] -= f_obj[i]
+    cap = min(1.0, p.lift_force / max(norm3(out[0], out[1], out[2]), 1e-12))
+    for i in range(3):
+        out[i] *= cap
 
 
-def transfer(
-    model,
-    f_palm: np.ndarray,
-    f_obj: np.ndarray,
-    v_palm: np.ndarray,
-    v_obj: np.ndarray,
-    coupled: np.ndarray,
-    inst: np.ndarray,
-    *,
-    all_coupled: bool = False,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Algorithm 3: total forces on palm and object and the transferred force, each ``(3, B)`` N.
-
-    ``f_palm``, ``f_obj``: external forces; ``coupled``: ``(B,)`` the object is held (one body);
-    ``inst``: ``(B,)`` first coupled step (equalise velocities); ``all_coupled``: every scenario is
-    (skips the selects). Where not coupled the forces pass through unchanged and the transferred force
-    is 0.
-    """
-    m_h, m_o, total = model.palm_mass, model.object_mass, model.total_mass
-    mass_adjust = (m_o * f_palm - m_h * f_obj) / total
-    if not all_coupled:
-        mass_adjust *= coupled
-    f_palm = f_palm - mass_adjust
-    f_obj = f_obj + mass_adjust
-    first = coupled & inst
-    if first.tobytes().count(1):
-        v_common = (m_h * v_palm + m_o * v_obj) / total
-        f_palm = f_palm + (m_h * (v_common - v_palm) / model.dt) * first
-        f_obj = f_obj + (m_o * (v_common - v_obj) / model.dt) * first
-    return f_palm, f_obj, mass_adjust
+@jit
+def transfer(p, f_arm, f_obj, vp, vo, first, f_palm, f_obj_total, stored):
+    """Algorithm 3 for a held object: the total forces on palm and object and the transferred force
+    (massAdjust N, given to the object; −N to the palm) into ``f_palm``, ``f_obj_total``, ``stored``.
+    ``first`` (the paper's ``inst``): the first coupled step, which also equalises the velocities."""
+    dt, m_h, m_o = p.dt, p.palm_mass, p.object_mass
+    m_t = m_h + m_o
+    for i in range(3):
+        mass_adjust = (m_o * f_arm[i] - m_h * f_obj[i]) / m_t
+        f_palm[i] = f_arm[i] - mass_adjust
+        f_obj_total[i] = f_obj[i] + mass_adjust
+        stored[i] = mass_adjust
+        if first:
+            v_common = (m_h * vp[i] + m_o * vo[i]) / m_t
+            f_palm[i] += m_h * (v_common - vp[i]) / dt
+            f_obj_total[i] += m_o * (v_common - vo[i]) / dt

@@ -4,8 +4,8 @@
 about the new x, then roll about the new z. The palm's forward axis (palm-frame ``+z``) is then
 ``(sin ry · cos rx, −sin rx, cos ry · cos rx)``: positive ``palm_rx`` pitches it down, positive
 ``palm_ry`` turns it toward ``+x``, ``palm_rz`` rolls the hand about it. At ``palm_rx = ±90°`` (palm
-facing straight down or up) yaw and roll are not separable (gimbal lock); :func:`matrix_to_euler`
-then puts all of it in yaw.
+facing straight down or up) yaw and roll are not separable (gimbal lock); :func:`euler_of` then puts
+all of it in yaw.
 
 **Chain.** The root is the palm (translation ``palm_t*``, rotation ``R``). Each finger's proximal joint
 sits at its knuckle with frame ``F0 = R · base_rotation · Rz(proximal_y)`` (abduction about the palm
@@ -19,13 +19,20 @@ All flexions of one finger turn about the same axis (its frame's x), so a finger
 spanned by ``F0``'s y and z columns through its knuckle, and its bone k points along
 ``cos Φk · y + sin Φk · z`` with the cumulative angle ``Φk = φ1 + … + φk``. The code uses this: a
 finger's particles are ``knuckle + a · y + b · z`` with planar coordinates ``(a, b)``.
+
+The scalar functions (one scenario; ``p`` is its ``Model.par`` record) are what the step runs;
+:func:`forward_kinematics`, :func:`euler_to_matrix` and friends run them over a batch for Python
+callers (the bridge's obstacle, the model's start check, tests).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from .names import FINGER_JOINTS, FINGERS, JOINT_INDEX, PHALANGES, finger_joints
+from .infra.jit import jit
+from .names import FINGER_JOINTS, FINGERS, HAND_PARTICLES, JOINT_INDEX, PHALANGES, finger_joints
 
 # For each finger, the index into FINGER_JOINTS of its abduction and of its three flexions (-1: none).
 ABDUCTION_INDEX = np.array([FINGER_JOINTS.index(f"{f}_proximal_y") for f in FINGERS])
@@ -35,201 +42,197 @@ FLEXION_INDEX = np.array(
         for f in FINGERS
     ]
 )
-# The 14 flexion joints in FINGER_JOINTS order, and their (finger, level) slot.
+# The hand particle of each (finger, phalanx) slot (-1 for the thumb's missing distal).
+SLOT_PARTICLE = np.array(
+    [
+        [HAND_PARTICLES.index(f"{f}_{p}") if f"{f}_{p}" in HAND_PARTICLES else -1 for p in PHALANGES]
+        for f in FINGERS
+    ]
+)
+assert ((SLOT_PARTICLE < 0) == (FLEXION_INDEX < 0)).all()
+# The 14 flexion joints in FINGER_JOINTS order, their (finger, level) slot and index into the 19.
 FLEXION_JOINTS: tuple[str, ...] = tuple(j for j in FINGER_JOINTS if not j.endswith("_proximal_y"))
 FLEXION_SLOT = np.array([[f, k] for f in range(5) for k in range(3) if FLEXION_INDEX[f, k] >= 0])
+FLEXION_COLUMN = np.array([FINGER_JOINTS.index(j) for j in FLEXION_JOINTS])
 # Offset of the finger joints inside the 25-entry q.
 FINGER_Q0 = JOINT_INDEX[FINGER_JOINTS[0]]
+N_HAND = len(HAND_PARTICLES)
+# Rows of the finger chain's scratch (CHAIN_ROWS, 3): frame axes x, y, z (3 rows), then one row each.
+CHAIN_FRAME, CHAIN_C, CHAIN_S, CHAIN_FLEX, CHAIN_CAND, CHAIN_JA, CHAIN_JB, CHAIN_PA, CHAIN_PB = (
+    0, 3, 4, 5, 6, 7, 8, 9, 10,
+)  # fmt: skip
+CHAIN_ROWS = 11
 
 
-def euler_to_matrix(angles: np.ndarray) -> np.ndarray:
-    """Palm rotation from ``(..., 3)`` angles ``[rx, ry, rz]`` (rad): ``Ry·Rx·Rz``, shape ``(..., 3, 3)``."""
-    angles = np.asarray(angles, dtype=float)
-    cx, cy, cz = np.cos(angles[..., 0]), np.cos(angles[..., 1]), np.cos(angles[..., 2])
-    sx, sy, sz = np.sin(angles[..., 0]), np.sin(angles[..., 1]), np.sin(angles[..., 2])
-    out = np.empty((*angles.shape[:-1], 3, 3))
-    out[..., 0, 0] = cy * cz + sy * sx * sz
-    out[..., 0, 1] = -cy * sz + sy * sx * cz
-    out[..., 0, 2] = sy * cx
-    out[..., 1, 0] = cx * sz
-    out[..., 1, 1] = cx * cz
-    out[..., 1, 2] = -sx
-    out[..., 2, 0] = -sy * cz + cy * sx * sz
-    out[..., 2, 1] = sy * sz + cy * sx * cz
-    out[..., 2, 2] = cy * cx
-    return out
+@jit
+def euler_into(rx, ry, rz, r):
+    """``Ry(ry) · Rx(rx) · Rz(rz)`` into ``r`` (3, 3)."""
+    cx, cy, cz = math.cos(rx), math.cos(ry), math.cos(rz)
+    sx, sy, sz = math.sin(rx), math.sin(ry), math.sin(rz)
+    r[0, 0] = cy * cz + sy * sx * sz
+    r[0, 1] = -cy * sz + sy * sx * cz
+    r[0, 2] = sy * cx
+    r[1, 0] = cx * sz
+    r[1, 1] = cx * cz
+    r[1, 2] = -sx
+    r[2, 0] = -sy * cz + cy * sx * sz
+    r[2, 1] = sy * sz + cy * sx * cz
+    r[2, 2] = cy * cx
 
 
-def matrix_to_euler(rot: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`euler_to_matrix`: ``(..., 3, 3)`` -> ``(..., 3)`` ``[rx, ry, rz]`` with
-    ``rx`` in [-π/2, π/2]. In gimbal lock (|rx| = π/2) roll is set to 0 and the rest goes to yaw."""
-    rot = np.asarray(rot, dtype=float)
-    out = np.empty((*rot.shape[:-2], 3))
-    r02, r12, r22 = rot[..., 0, 2], rot[..., 1, 2], rot[..., 2, 2]
-    out[..., 0] = np.arctan2(-r12, np.hypot(r02, r22))
-    locked = np.hypot(r02, r22) < 1e-12
-    out[..., 1] = np.where(locked, np.arctan2(-rot[..., 2, 0], rot[..., 0, 0]), np.arctan2(r02, r22))
-    out[..., 2] = np.where(locked, 0.0, np.arctan2(rot[..., 1, 0], rot[..., 1, 1]))
-    return out
+@jit
+def euler_of(r, out):
+    """The inverse of :func:`euler_into`: ``[rx, ry, rz]`` of ``r`` into ``out`` (3,), ``rx`` in
+    [-π/2, π/2]; in gimbal lock roll is 0 and the rest goes to yaw."""
+    r02, r12, r22 = r[0, 2], r[1, 2], r[2, 2]
+    h = math.hypot(r02, r22)
+    out[0] = math.atan2(-r12, h)
+    if h < 1e-12:
+        out[1] = math.atan2(-r[2, 0], r[0, 0])
+        out[2] = 0.0
+    else:
+        out[1] = math.atan2(r02, r22)
+        out[2] = math.atan2(r[1, 0], r[1, 1])
 
 
-def _slots_to_hand(x: np.ndarray) -> np.ndarray:
-    """``(..., 5, 3)`` per (finger, phalanx) slot -> ``(..., 14)`` phalanges in names.HAND_PARTICLES
-    order (drops the thumb's missing distal, slot 2)."""
-    flat = x.reshape(*x.shape[:-2], 15)
-    return np.concatenate([flat[..., 0:2], flat[..., 3:15]], axis=-1)
-
-
-def levels_to_hand(x: np.ndarray) -> np.ndarray:
-    """Level-first ``(3, n, 5)`` (phalanx level, scenario, finger) -> ``(n, 14)`` in HAND_PARTICLES order."""
-    return _slots_to_hand(x.transpose(1, 2, 0))
-
-
-def finger_frames(base_rotation: np.ndarray, abduction: np.ndarray) -> np.ndarray:
-    """``base_rotation · Rz(abduction)``: the proximal joint frames before flexion, in the palm frame.
-
-    ``base_rotation``: ``(B, 5, 3, 3)``; ``abduction``: ``(B, 5)`` rad. Returns ``(B, 5, 3, 3)`` whose
-    columns are the finger's lateral (flexion) axis x, its open direction y and its closing direction z.
-    """
-    c, s = np.cos(abduction)[..., None], np.sin(abduction)[..., None]
-    x, y = base_rotation[..., :, 0], base_rotation[..., :, 1]
-    out = np.empty(np.broadcast_shapes(base_rotation.shape, (*abduction.shape, 3, 3)))
-    out[..., :, 0] = c * x + s * y
-    out[..., :, 1] = c * y - s * x
-    out[..., :, 2] = base_rotation[..., :, 2]
-    return out
-
-
-def slot_flexion(finger_q: np.ndarray) -> np.ndarray:
-    """``(B, 19)`` finger joints -> ``(B, 5, 3)`` flexion per (finger, phalanx) slot (0 where missing)."""
-    return np.where(FLEXION_INDEX >= 0, finger_q[..., np.maximum(FLEXION_INDEX, 0)], 0.0)
-
-
-# Layout of FINGER_JOINTS: thumb px, py, ix; then 4 × (px, py, ix, dx) for index..pinky.
-assert FINGER_JOINTS[:3] == ("thumb_proximal_x", "thumb_proximal_y", "thumb_intermediate_x")
-assert FINGER_JOINTS[3:7] == (
-    "index_proximal_x",
-    "index_proximal_y",
-    "index_intermediate_x",
-    "index_distal_x",
-)
-
-
-def flexion_levels(finger_q: np.ndarray) -> np.ndarray:
-    """``(n, 19)`` -> level-first flexions ``(3, n, 5)`` (0 in the thumb's missing distal)."""
-    n = finger_q.shape[0]
-    four = finger_q[:, 3:].reshape(n, 4, 4)
-    out = np.empty((3, n, 5))
-    out[0, :, 0] = finger_q[:, 0]
-    out[1, :, 0] = finger_q[:, 2]
-    out[2, :, 0] = 0.0
-    out[0, :, 1:] = four[:, :, 0]
-    out[1, :, 1:] = four[:, :, 2]
-    out[2, :, 1:] = four[:, :, 3]
-    return out
-
-
-def with_flexion_levels(finger_q: np.ndarray, flex: np.ndarray) -> np.ndarray:
-    """A copy of ``finger_q`` ``(n, 19)`` with the flexions from level-first ``flex`` ``(3, n, 5)``."""
-    n = finger_q.shape[0]
-    out = finger_q.copy()
-    four = out[:, 3:].reshape(n, 4, 4)
-    out[:, 0] = flex[0, :, 0]
-    out[:, 2] = flex[1, :, 0]
-    four[:, :, 0] = flex[0, :, 1:]
-    four[:, :, 2] = flex[1, :, 1:]
-    four[:, :, 3] = flex[2, :, 1:]
-    return out
-
-
-def abduction(finger_q: np.ndarray) -> np.ndarray:
-    """``(n, 19)`` -> ``(n, 5)`` abduction angles (proximal_y)."""
-    out = np.empty((finger_q.shape[0], 5))
-    out[:, 0] = finger_q[:, 1]
-    out[:, 1:] = finger_q[:, 4::4]
-    return out
-
-
-def planar_from(c: np.ndarray, s: np.ndarray, length: np.ndarray, ell: np.ndarray) -> tuple[np.ndarray, ...]:
-    """In-plane coordinates of the fingers' joints and particles, level-first.
-
-    ``c``, ``s``: ``(3, n, 5)`` cos and sin of the cumulative flexion Φ (the bone directions
-    ``u_k = (cos Φk, sin Φk)``); ``length``, ``ell``: ``(3, n, 5)`` bone lengths and particle offsets
-    along the bones (particle_at · length). Returns ``(ja, jb, pa, pb)``, each ``(3, n, 5)``: joint k
-    (the start of bone k) at ``Σ_{j<k} L_j u_j``, particle k at joint k + ``ell_k u_k``.
-    """
-    lc, ls = length * c, length * s
-    ja, jb = np.zeros_like(c), np.zeros_like(s)
-    ja[1], jb[1] = lc[0], ls[0]
-    np.add(lc[0], lc[1], out=ja[2])
-    np.add(ls[0], ls[1], out=jb[2])
-    return ja, jb, ja + ell * c, jb + ell * s
-
-
-def planar(flex: np.ndarray, length: np.ndarray, ell: np.ndarray) -> tuple[np.ndarray, ...]:
-    """:func:`planar_from` for level-first flexion angles ``flex`` ``(3, n, 5)`` (rad)."""
-    phi = np.cumsum(flex, axis=0)
-    return planar_from(np.cos(phi), np.sin(phi), length, ell)
-
-
-def frame_columns(model, abd: np.ndarray, rows=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The fingers' frame axes in the palm frame, component-first ``(3, n, 5)`` each: x (flexion axis),
-    y (open direction), z (closing direction), for abduction angles ``abd`` ``(n, 5)``."""
-    sel = slice(None) if rows is None else rows
-    rot = model.base_rot_c[:, :, sel]  # (3 components, 3 columns, n, 5)
-    c, s = np.cos(abd), np.sin(abd)
-    x, y = rot[:, 0], rot[:, 1]
-    return c * x + s * y, c * y - s * x, rot[:, 2]
-
-
-def local_components(model, finger_q: np.ndarray, rows=None) -> np.ndarray:
-    """Hand particle positions in the palm frame, component-first ``(3, n, 15)`` (m).
-
-    ``finger_q``: ``(n, 19)``; ``rows``: indices of the model's batch these n rows belong to (None: all).
-    Column 0 is the palm (the origin), then names.HAND_PARTICLES.
-    """
-    sel = slice(None) if rows is None else rows
-    _, fy, fz = frame_columns(model, abduction(finger_q), rows)
-    _, _, pa, pb = planar(flexion_levels(finger_q), model.length_lf[:, sel], model.ell_lf[:, sel])
-    n = finger_q.shape[0]
-    out = np.zeros((3, n, 15))
-    base = model.base_c[:, sel]  # (3, n, 5)
+@jit
+def finger_frame(p, abd, f, frame):
+    """``base_rotation · Rz(abd)`` of finger ``f``: its axes x (flexion), y (open direction), z (closing
+    direction) in the palm frame, into ``frame[axis, component]``."""
+    c, s = math.cos(abd), math.sin(abd)
     for i in range(3):
-        out[i, :, 1:] = levels_to_hand(base[i] + pa * fy[i] + pb * fz[i])
-    return out
+        x, y = p.base_rotation[f, i, 0], p.base_rotation[f, i, 1]
+        frame[0, i] = c * x + s * y
+        frame[1, i] = c * y - s * x
+        frame[2, i] = p.base_rotation[f, i, 2]
 
 
-def local_positions(model, finger_q: np.ndarray) -> np.ndarray:
-    """Hand particle positions in the palm frame, ``(B, 15, 3)`` (m), for finger joints ``(B, 19)``.
-
-    Row 0 is the palm (the origin); rows 1..14 follow ``names.HAND_PARTICLES``.
-    """
-    return local_components(model, np.asarray(finger_q, dtype=float)).transpose(1, 2, 0)
-
-
-def world_components(palm: np.ndarray, rot_c: np.ndarray, local: np.ndarray) -> np.ndarray:
-    """``palm + R · local`` component-first: ``palm`` ``(3, n)``, ``rot_c`` ``(3, 3, n)`` (``rot_c[i, j]``
-    = R_ij), ``local`` ``(3, n, k)`` -> ``(3, n, k)``."""
-    out = rot_c[:, 0, :, None] * local[0]
-    out += rot_c[:, 1, :, None] * local[1]
-    out += rot_c[:, 2, :, None] * local[2]
-    out += palm[:, :, None]
-    return out
+@jit
+def bone_directions(fq, f, c, s):
+    """(cos Φk, sin Φk) of finger ``f``'s cumulative flexions from the 19 finger joints ``fq``."""
+    phi = 0.0
+    for k in range(3):
+        j = FLEXION_INDEX[f, k]
+        phi += 0.0 if j < 0 else fq[j]
+        c[k], s[k] = math.cos(phi), math.sin(phi)
 
 
-def forward_kinematics(model, palm_pos: np.ndarray, palm_rot: np.ndarray, finger_q: np.ndarray) -> np.ndarray:
+@jit
+def planar_chain(p, f, c, s, ja, jb, pa, pb):
+    """In-plane coordinates of finger ``f``: joint k (the start of bone k; joint 0 is the knuckle, the
+    plane's origin) at ``Σ_{j<k} L_j u_j`` into (ja[k], jb[k]), particle k at joint k + ``ell_k u_k``
+    into (pa[k], pb[k]), from the bone directions u_k = (c[k], s[k])."""
+    ja[0], jb[0] = 0.0, 0.0
+    ja[1] = p.length[f, 0] * c[0]
+    jb[1] = p.length[f, 0] * s[0]
+    ja[2] = ja[1] + p.length[f, 1] * c[1]
+    jb[2] = jb[1] + p.length[f, 1] * s[1]
+    for k in range(3):
+        pa[k] = ja[k] + p.ell[f, k] * c[k]
+        pb[k] = jb[k] + p.ell[f, k] * s[k]
+
+
+@jit
+def place_finger(p, f, chain, local):
+    """Finger ``f``'s particles in the palm frame, ``knuckle + a·y + b·z``, into ``local`` (15, 3), from
+    the frame and bone directions in ``chain`` (its CHAIN_* rows)."""
+    frame = chain[CHAIN_FRAME : CHAIN_FRAME + 3]
+    ja, jb, pa, pb = chain[CHAIN_JA], chain[CHAIN_JB], chain[CHAIN_PA], chain[CHAIN_PB]
+    planar_chain(p, f, chain[CHAIN_C], chain[CHAIN_S], ja, jb, pa, pb)
+    for k in range(3):
+        i = SLOT_PARTICLE[f, k]
+        if i >= 0:
+            for d in range(3):
+                local[i, d] = p.knuckle[f, d] + pa[k] * frame[1, d] + pb[k] * frame[2, d]
+
+
+@jit
+def finger_local(p, fq, local, chain):
+    """Hand particles in the palm frame ``local`` (15, 3) for the 19 finger joints ``fq``; row 0 is
+    the palm (the origin)."""
+    for d in range(3):
+        local[0, d] = 0.0
+    for f in range(5):
+        finger_frame(p, fq[ABDUCTION_INDEX[f]], f, chain[CHAIN_FRAME : CHAIN_FRAME + 3])
+        bone_directions(fq, f, chain[CHAIN_C], chain[CHAIN_S])
+        place_finger(p, f, chain, local)
+
+
+@jit
+def to_world(palm, r, local, out):
+    """``palm + R · local`` for the 15 hand particles: ``out`` (≥ 15, 3)."""
+    for i in range(N_HAND):
+        for d in range(3):
+            out[i, d] = r[d, 0] * local[i, 0] + r[d, 1] * local[i, 1] + r[d, 2] * local[i, 2] + palm[d]
+
+
+# ---------------------------------------------------------------------------------------------------
+# Batch entry points for Python callers.
+
+
+@jit
+def _euler_batch(angles, out):
+    for b in range(angles.shape[0]):
+        euler_into(angles[b, 0], angles[b, 1], angles[b, 2], out[b])
+
+
+@jit
+def _euler_of_batch(rot, out):
+    for b in range(rot.shape[0]):
+        euler_of(rot[b], out[b])
+
+
+@jit
+def _fk_batch(par, palm, rot, fq, out, local, chain):
+    for b in range(palm.shape[0]):
+        finger_local(par[b], fq[b], local[b], chain)
+        to_world(palm[b], rot[b], local[b], out[b])
+
+
+def euler_to_matrix(angles) -> np.ndarray:
+    """Palm rotation from ``(..., 3)`` angles ``[rx, ry, rz]`` (rad): ``Ry·Rx·Rz``, shape ``(..., 3, 3)``."""
+    a = np.ascontiguousarray(angles, dtype=float)
+    flat = a.reshape(-1, 3)
+    out = np.empty((flat.shape[0], 3, 3))
+    _euler_batch(flat, out)
+    return out.reshape(*a.shape[:-1], 3, 3)
+
+
+def matrix_to_euler(rot) -> np.ndarray:
+    """Inverse of :func:`euler_to_matrix`: ``(..., 3, 3)`` -> ``(..., 3)`` (see :func:`euler_of`)."""
+    r = np.ascontiguousarray(rot, dtype=float)
+    flat = r.reshape(-1, 3, 3)
+    out = np.empty((flat.shape[0], 3))
+    _euler_of_batch(flat, out)
+    return out.reshape(*r.shape[:-2], 3)
+
+
+def _fk(model, palm_pos, palm_rot, finger_q) -> tuple[np.ndarray, np.ndarray]:
+    palm = np.ascontiguousarray(np.broadcast_to(palm_pos, (model.batch, 3)), dtype=float)
+    rot = np.ascontiguousarray(np.broadcast_to(palm_rot, (model.batch, 3, 3)), dtype=float)
+    fq = np.ascontiguousarray(finger_q, dtype=float)
+    out, local = np.empty((model.batch, N_HAND, 3)), np.empty((model.batch, N_HAND, 3))
+    _fk_batch(model.par, palm, rot, fq, out, local, np.empty((CHAIN_ROWS, 3)))
+    return out, local
+
+
+def forward_kinematics(model, palm_pos, palm_rot, finger_q) -> np.ndarray:
     """World positions of the 15 hand particles, ``(B, 15, 3)`` (m) — Algorithm 2.
 
     ``palm_pos``: ``(B, 3)`` m; ``palm_rot``: ``(B, 3, 3)`` (palm frame -> world, columns = palm axes);
-    ``finger_q``: ``(B, 19)`` rad in ``names.FINGER_JOINTS`` order. ``model`` is a ``sim.model.Model``
-    of the same batch size (its geometry).
+    ``finger_q``: ``(B, 19)`` rad in ``names.FINGER_JOINTS`` order; ``model``: a ``sim.model.Model`` of
+    the same batch size (its geometry).
     """
-    local = local_positions(model, finger_q)
-    return np.asarray(palm_pos, dtype=float)[:, None, :] + local @ np.swapaxes(palm_rot, -1, -2)
+    return _fk(model, palm_pos, palm_rot, finger_q)[0]
 
 
-def forward_kinematics_q(model, q: np.ndarray) -> np.ndarray:
+def forward_kinematics_q(model, q) -> np.ndarray:
     """Like :func:`forward_kinematics` from the full ``(B, 25)`` joint vector (``names.JOINTS`` order:
     palm translation, palm Euler angles per :func:`euler_to_matrix`, finger joints)."""
     q = np.asarray(q, dtype=float)
     return forward_kinematics(model, q[:, 0:3], euler_to_matrix(q[:, 3:6]), q[:, FINGER_Q0:])
+
+
+def local_positions(model, finger_q) -> np.ndarray:
+    """Hand particles in the palm frame, ``(B, 15, 3)`` (m); row 0 is the palm (the origin)."""
+    return _fk(model, np.zeros(3), np.eye(3), finger_q)[1]

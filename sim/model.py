@@ -1,8 +1,16 @@
-"""The static side of a simulation: a batch of B scenarios turned into arrays (brax's ``System``).
+"""The static side of a simulation: a batch of B scenarios as one record per scenario (brax's ``System``).
 
 ``build_model(scenarios)`` reads each scenario's hand geometry and parameters once; the step never
-looks at a ``Scenario`` again. Every per-scenario quantity has a leading batch axis ``B``; per-particle
-arrays follow ``names.PARTICLES`` (15 hand particles, then the object at index 15).
+looks at a ``Scenario`` again. Every parameter the physics reads is declared once, in ``PARAMS``
+(name, shape, unit, meaning, and how it comes from the scenario and its hand geometry); the batch is
+a numpy record array ``Model.par`` of shape ``(B,)`` with one field per parameter. The compiled step
+reads one scenario's record (``p = model.par[b]``, ``p.dt``, ``p.knuckle[f]``); Python reads a
+field over the batch as an attribute of the model (``model.dt`` is ``model.par["dt"]``, shape ``(B,)``;
+``model.radius`` is ``(B, 16)``). Adding a parameter is one line in ``PARAMS`` plus its use.
+
+Per-particle fields follow ``names.PARTICLES`` (15 hand particles, then the object at index 15);
+per-(finger, phalanx) slot fields are ``(5, 3)`` in ``names.FINGERS`` × ``names.PHALANGES`` order (the
+thumb's missing distal slot holds zeros); finger-joint fields follow ``names.FINGER_JOINTS`` (19).
 
 World frame: y up, the ground is the plane y = 0, SI units (m, kg, s, N, rad). Gravity is 9.8 m/s²
 along −y when ``scenario.gravity`` is true, else 0. The hand is weightless (the arm holds it): gravity
@@ -11,151 +19,144 @@ acts on the object only.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .geometry import HandGeometry, load_geometry
 from .infra.errors import ConfigError
 from .infra.paths import resolve_config
-from .kinematics import ABDUCTION_INDEX, euler_to_matrix, finger_frames, slot_flexion
 from .names import HAND_PARTICLES, OBJECT_INDEX, PARTICLES
 from .scenario import Scenario
 
 GRAVITY = 9.8  # m/s², along −y
 
-# Row blocks of Model.finger_lf, per (row, scenario, finger): knuckle (3 components), the finger
-# frame's x, y, z axes at the rest abduction (3 × 3 components), (r + r_o)², (r + r_o + 1 µm)², bone
-# length, particle offset, flexion upper limit (3 levels each), rest abduction, finger_step and its
-# cos and sin (1 each).
-LF_BASE, LF_FRAME, LF_REACH2, LF_TOUCH2, LF_LENGTH, LF_ELL, LF_UPPER = (
-    slice(a, a + n) for a, n in ((0, 3), (3, 9), (12, 3), (15, 3), (18, 3), (21, 3), (24, 3))
-)
-LF_ABD, LF_DELTA, LF_COS, LF_SIN = 27, 28, 29, 30
-FINGER_ROWS = 31
-
-# Particle type codes (``Model.ptype``), the paper's particle types.
+# Particle type codes, the paper's particle types.
 PARTICLE_TYPES: tuple[str, ...] = ("palm", "proximal", "intermediate", "distal", "object")
-PALM, PROXIMAL, INTERMEDIATE, DISTAL, OBJECT = range(5)
+PTYPE = np.array(
+    [0 if n == "palm" else 4 if n == "object" else PARTICLE_TYPES.index(n.rsplit("_", 1)[1]) for n in PARTICLES],
+    dtype=np.int8,
+)
 
 
-def _type_of(name: str) -> int:
-    if name == "palm":
-        return PALM
-    if name == "object":
-        return OBJECT
-    return PARTICLE_TYPES.index(name.rsplit("_", 1)[1])
+@dataclass(frozen=True)
+class Param:
+    """One per-scenario parameter of the physics: ``value(scenario, geometry)`` gives it."""
+
+    name: str
+    shape: tuple[int, ...]
+    dtype: str
+    unit: str
+    doc: str
+    value: Callable[[Scenario, HandGeometry], Any]
 
 
-PTYPE = np.array([_type_of(n) for n in PARTICLES], dtype=np.int8)
+def _hand_radius(sc: Scenario, g: HandGeometry) -> np.ndarray:
+    return np.concatenate([[g.palm_radius], g.radius[g.valid]])
+
+
+def _extent(g: HandGeometry) -> float:
+    """How far a phalanx can be from the palm centre: knuckle distance + finger length + its radius."""
+    return float(np.max(np.linalg.norm(g.base, axis=1) + g.length.sum(axis=1) + g.radius.max(axis=1)))
+
+
+def _opt3(v) -> tuple[float, float, float]:
+    return tuple(v) if v is not None else (np.nan,) * 3
+
+
+_N = len(PARTICLES)
+_H = len(HAND_PARTICLES)
+PARAMS: tuple[Param, ...] = (
+    # time
+    Param("dt", (), "f8", "s", "step of Algorithm 1", lambda sc, g: sc.dt),
+    Param("steps", (), "i8", "", "number of steps (duration / dt)", lambda sc, g: sc.steps),
+    Param("release_at", (), "f8", "s", "time the fingers open (inf: never)",
+          lambda sc, g: np.inf if sc.release_at is None else sc.release_at),
+    # particles
+    Param("mass", (_N,), "f8", "kg", "palm = hand.palm_mass, phalanges = geometry phalanx_mass, object",
+          lambda sc, g: [sc.hand.palm_mass, *[g.phalanx_mass] * (_H - 1), sc.object.mass]),
+    Param("radius", (_N,), "f8", "m", "sphere radii",
+          lambda sc, g: [*_hand_radius(sc, g), sc.object.radius]),
+    Param("eps", (_H,), "f8", "m", "contact gap of each hand particle: epsilon.palm, epsilon.finger",
+          lambda sc, g: [sc.epsilon.palm, *[sc.epsilon.finger] * (_H - 1)]),
+    Param("reach", (_H,), "f8", "m", "r_i + r_o: centre distance at which hand particle i touches",
+          lambda sc, g: _hand_radius(sc, g) + sc.object.radius),
+    Param("palm_mass", (), "f8", "kg", "m_h, the palm (the paper's 1)", lambda sc, g: sc.hand.palm_mass),
+    Param("object_mass", (), "f8", "kg", "m_o", lambda sc, g: sc.object.mass),
+    Param("object_radius", (), "f8", "m", "r_o", lambda sc, g: sc.object.radius),
+    Param("gravity_y", (), "f8", "m/s²", "gravity along y on the object (−9.8, or 0 with gravity off)",
+          lambda sc, g: -GRAVITY if sc.gravity else 0.0),
+    # the arm and the hand's motion
+    Param("approach_speed", (), "f8", "m/s", "top palm speed while approaching",
+          lambda sc, g: sc.hand.approach_speed),
+    Param("carry_speed", (), "f8", "m/s", "top palm speed while carrying", lambda sc, g: sc.hand.carry_speed),
+    Param("aim_rate", (), "f8", "rad/s", "top palm turning rate", lambda sc, g: sc.hand.aim_rate),
+    Param("finger_rate", (), "f8", "rad/s", "finger closing/opening rate", lambda sc, g: sc.hand.finger_rate),
+    Param("lift_force", (), "f8", "N", "the arm's force once the grasp has closed (the paper's handF)",
+          lambda sc, g: sc.hand.lift_force),
+    Param("lift_height", (), "f8", "m", "palm rise that ends the lift phase", lambda sc, g: sc.hand.lift_height),
+    Param("carry_to", (3,), "f8", "m", "where to carry the object after the lift (nan: hover)",
+          lambda sc, g: _opt3(sc.hand.carry_to)),
+    Param("rotation_paper", (), "?", "", "rotation: paper (Algorithm 4 as written)",
+          lambda sc, g: sc.rotation == "paper"),
+    Param("start_pos", (3,), "f8", "m", "palm centre at t = 0", lambda sc, g: sc.hand.start_position),
+    Param("start_euler", (3,), "f8", "rad", "palm_rx, palm_ry, palm_rz at t = 0",
+          lambda sc, g: sc.hand.start_rotation),
+    Param("object_start", (3,), "f8", "m", "object centre at t = 0", lambda sc, g: sc.object.position),
+    Param("speed_bound", (), "f8", "m/s", "bound on a phalanx's speed relative to the palm centre",
+          lambda sc, g: (sc.hand.finger_rate + sc.hand.aim_rate) * _extent(g)),
+    # the ground
+    Param("ground_paper", (), "?", "", "ground: paper (spring off at first hand contact)",
+          lambda sc, g: sc.ground == "paper"),
+    Param("spring_k", (), "f8", "N/m", "ground spring stiffness", lambda sc, g: sc.ground_spring.k),
+    Param("spring_damping", (), "f8", "N·s/m", "ground spring damping", lambda sc, g: sc.ground_spring.damping),
+    Param("ground_friction", (), "f8", "", "Coulomb coefficient of the ground under the object",
+          lambda sc, g: sc.ground_spring.friction),
+    # hand geometry, palm frame (see sim.geometry); (finger, phalanx) slots
+    Param("knuckle", (5, 3), "f8", "m", "each finger's knuckle", lambda sc, g: g.base),
+    Param("base_rotation", (5, 3, 3), "f8", "", "finger base frames (columns: x, y, z axes)",
+          lambda sc, g: g.base_rotation),
+    Param("length", (5, 3), "f8", "m", "bone lengths", lambda sc, g: g.length),
+    Param("ell", (5, 3), "f8", "m", "particle offset along its bone (particle_at · length)",
+          lambda sc, g: g.particle_at * g.length),
+    Param("slot_radius", (5, 3), "f8", "m", "phalanx sphere radii (0 in the missing slot)", lambda sc, g: g.radius),
+    Param("joint_min", (19,), "f8", "rad", "finger joint lower limits", lambda sc, g: g.joint_min),
+    Param("joint_max", (19,), "f8", "rad", "finger joint upper limits", lambda sc, g: g.joint_max),
+    Param("joint_rest", (19,), "f8", "rad", "open pose", lambda sc, g: g.joint_rest),
+)  # fmt: skip
+
+PARAM_DTYPE = np.dtype([(p.name, p.dtype, p.shape) for p in PARAMS], align=True)
 
 
 @dataclass(frozen=True, eq=False)
 class Model:
-    """Static parameters of B scenarios. Shapes in the comments; units SI."""
+    """Static parameters of B scenarios: ``par`` ``(B,)`` records (fields: ``PARAMS``).
+
+    A field over the batch reads as an attribute: ``model.dt`` ``(B,)``, ``model.radius`` ``(B, 16)``.
+    """
 
     scenarios: tuple[Scenario, ...]
-    names: tuple[str, ...]  # (B,) scenario names
-    batch: int  # B
-    dt: np.ndarray  # (B,) s
-    steps: np.ndarray  # (B,) int, number of steps (duration / dt)
-    gravity: np.ndarray  # (B, 3) gravitational acceleration, m/s² ((0, −9.8, 0) or 0)
-    mass: np.ndarray  # (B, 16) kg: palm = hand.palm_mass, phalanges = geometry phalanx_mass, object
-    radius: np.ndarray  # (B, 16) m
-    ptype: np.ndarray  # (16,) int8 codes into PARTICLE_TYPES
-    eps: np.ndarray  # (B, 15) contact gap of each hand particle (m): epsilon.palm, epsilon.finger
-    # geometry (palm frame; see sim.geometry)
-    base: np.ndarray  # (B, 5, 3) knuckles (m)
-    base_rotation: np.ndarray  # (B, 5, 3, 3)
-    length: np.ndarray  # (B, 5, 3) bone lengths (m)
-    particle_at: np.ndarray  # (B, 5, 3) fraction along the bone
-    slot_valid: np.ndarray  # (15,) bool: which (finger, phalanx) slots are particles (thumb has no distal)
-    ell: np.ndarray  # (B, 5, 3) particle offset along its bone, particle_at · length (m)
-    slot_radius: np.ndarray  # (B, 5, 3) particle radii per slot (m; 0 for the missing slot)
-    slot_upper: np.ndarray  # (B, 5, 3) flexion upper limit per slot (rad; 0 for the missing slot)
-    joint_min: np.ndarray  # (B, 19) finger joint limits (rad), names.FINGER_JOINTS order
-    joint_max: np.ndarray  # (B, 19)
-    joint_rest: np.ndarray  # (B, 19) open pose (rad)
-    # motion parameters
-    approach_speed: np.ndarray  # (B,) m/s
-    carry_speed: np.ndarray  # (B,) m/s
-    aim_rate: np.ndarray  # (B,) rad/s
-    finger_rate: np.ndarray  # (B,) rad/s
-    lift_force: np.ndarray  # (B,) N
-    lift_height: np.ndarray  # (B,) m
-    carry_to: np.ndarray  # (B, 3) m (nan where not set)
-    has_carry: np.ndarray  # (B,) bool
-    release_at: np.ndarray  # (B,) s (inf where not set)
-    rotation_paper: np.ndarray  # (B,) bool: rotation == "paper"
-    ground_paper: np.ndarray  # (B,) bool: ground == "paper"
-    spring_k: np.ndarray  # (B,) N/m
-    spring_damping: np.ndarray  # (B,) N·s/m
-    ground_friction: np.ndarray  # (B,) Coulomb coefficient of the ground under the object
-    start_pos: np.ndarray  # (B, 3) palm centre at t = 0 (m)
-    start_euler: np.ndarray  # (B, 3) palm_rx, palm_ry, palm_rz at t = 0 (rad)
-    start_rot: np.ndarray  # (B, 3, 3)
-    start_forward: np.ndarray  # (B, 3) the palm's forward axis at t = 0 (Algorithm 4's vector a)
-    object_start: np.ndarray  # (B, 3) m
-    # derived, for the step
-    palm_mass: np.ndarray  # (B,) kg, m_h
-    object_mass: np.ndarray  # (B,) kg, m_o
-    total_mass: np.ndarray  # (B,) kg, m_h + m_o
-    object_radius: np.ndarray  # (B,) m
-    reach: np.ndarray  # (B, 15) r_i + r_o: centre distance at which hand particle i touches the object (m)
-    speed_bound: np.ndarray  # (B,) m/s: bound on a phalanx's speed relative to the palm centre
-    eps_max: np.ndarray  # (B,) the larger of the two epsilons (m)
-    finger_step: np.ndarray  # (B,) rad, finger_rate · dt
-    finger_step_cos: np.ndarray  # (B,)
-    finger_step_sin: np.ndarray  # (B,)
-    aim_step: np.ndarray  # (B,) rad, aim_rate · dt
-    inv_dt: np.ndarray  # (B,) 1/dt
-    dt_palm_mass: np.ndarray  # (B,) dt / m_h
-    dt_object_mass: np.ndarray  # (B,) dt / m_o
-    weight_c: np.ndarray  # (3, B) N, gravity on the object, component-first
-    # level-first (phalanx level, B, finger) and component-first copies of the geometry, for the step
-    base_c: np.ndarray  # (3, B, 5) knuckles, component-first
-    base_rot_c: np.ndarray  # (3, 3, B, 5) base frames: [component, column]
-    length_lf: np.ndarray  # (3, B, 5)
-    ell_lf: np.ndarray  # (3, B, 5)
-    reach2_lf: np.ndarray  # (3, B, 5) (r_phalanx + r_o)²; −1 for the missing slot (never touches)
-    touch2_lf: np.ndarray  # (3, B, 5) (r_phalanx + r_o + 1 µm)²; −1 for the missing slot
-    upper_lf: np.ndarray  # (3, B, 5) flexion upper limits (0 for the missing slot)
-    finger_lf: np.ndarray  # (FINGER_ROWS, B, 5) the above packed for sim.fingers (one gather per step)
-    any_release: bool  # some scenario has release_at
-    any_paper_rotation: bool
-    all_paper_rotation: bool
-    any_paper_ground: bool
+    par: np.recarray
 
     @property
-    def masses(self) -> np.ndarray:
-        """Alias of ``mass`` (B, 16) kg."""
-        return self.mass
+    def batch(self) -> int:
+        return len(self.scenarios)
 
     @property
-    def radii(self) -> np.ndarray:
-        """Alias of ``radius`` (B, 16) m."""
-        return self.radius
+    def names(self) -> tuple[str, ...]:
+        return tuple(sc.name for sc in self.scenarios)
 
-
-def _geometry_arrays(geom: HandGeometry) -> dict[str, np.ndarray]:
-    return {
-        "base": geom.base,
-        "base_rotation": geom.base_rotation,
-        "length": geom.length,
-        "particle_at": geom.particle_at,
-        "ell": geom.particle_at * geom.length,
-        "slot_radius": geom.radius,
-        "slot_upper": slot_flexion(geom.joint_max[None])[0],
-        "joint_min": geom.joint_min,
-        "joint_max": geom.joint_max,
-        "joint_rest": geom.joint_rest,
-    }
+    def __getattr__(self, name: str) -> Any:
+        if name in PARAM_DTYPE.names:
+            return np.asarray(self.par[name])
+        raise AttributeError(f"Model has no field or parameter {name!r}")
 
 
 def build_model(scenarios: Scenario | Sequence[Scenario]) -> Model:
-    """Static arrays for a batch of scenarios (one scenario -> a batch of one).
+    """Static records for a batch of scenarios (one scenario -> a batch of one).
 
     Raises ConfigError (key ``object.position``, at the scenario's file:line) if the object starts
     overlapping a hand sphere, and ConfigError for a bad geometry file (at its file:line).
@@ -166,138 +167,16 @@ def build_model(scenarios: Scenario | Sequence[Scenario]) -> Model:
     if not scenarios:
         raise ValueError("build_model needs at least one scenario")
     by_name: dict[str, HandGeometry] = {}
-    geoms = []
-    for sc in scenarios:
+    par = np.recarray(len(scenarios), dtype=PARAM_DTYPE)
+    for b, sc in enumerate(scenarios):
         if sc.hand.geometry not in by_name:
             by_name[sc.hand.geometry] = _load_geometry_for(sc)
-        geoms.append(by_name[sc.hand.geometry])
-    valid = geoms[0].valid.reshape(-1)
-    per_geom = [_geometry_arrays(g) for g in geoms]
-    geo = {k: np.stack([d[k] for d in per_geom]).astype(float) for k in per_geom[0]}
-
-    hand_radius = np.stack([np.concatenate([[g.palm_radius], g.radius[g.valid]]) for g in geoms])
-    hand_mass = np.stack(
-        [
-            np.concatenate([[sc.hand.palm_mass], np.full(len(HAND_PARTICLES) - 1, g.phalanx_mass)])
-            for sc, g in zip(scenarios, geoms, strict=True)
-        ]
-    )
-    radius = np.concatenate([hand_radius, [[sc.object.radius] for sc in scenarios]], axis=1)
-    mass = np.concatenate([hand_mass, [[sc.object.mass] for sc in scenarios]], axis=1)
-    eps = np.stack(
-        [
-            np.concatenate([[sc.epsilon.palm], np.full(len(HAND_PARTICLES) - 1, sc.epsilon.finger)])
-            for sc in scenarios
-        ]
-    )
-
-    def arr(get) -> np.ndarray:
-        return np.array([get(sc) for sc in scenarios], dtype=float)
-
-    start_euler = arr(lambda sc: sc.hand.start_rotation)
-    start_rot = euler_to_matrix(start_euler)
-    # how far a phalanx can be from the palm centre: knuckle distance + finger length + its radius
-    extent = np.array(
-        [np.max(np.linalg.norm(g.base, axis=1) + g.length.sum(axis=1) + g.radius.max(axis=1)) for g in geoms]
-    )
-    finger_rate = arr(lambda sc: sc.hand.finger_rate)
-    aim_rate = arr(lambda sc: sc.hand.aim_rate)
-    rotation_paper = np.array([sc.rotation == "paper" for sc in scenarios])
-    dt = arr(lambda sc: sc.dt)
-    fields = dict(
-        scenarios=scenarios,
-        names=tuple(sc.name for sc in scenarios),
-        batch=len(scenarios),
-        dt=dt,
-        steps=np.array([sc.steps for sc in scenarios], dtype=np.int64),
-        gravity=np.array([[0.0, -GRAVITY if sc.gravity else 0.0, 0.0] for sc in scenarios]),
-        mass=mass,
-        radius=radius,
-        ptype=PTYPE,
-        eps=eps,
-        slot_valid=valid,
-        approach_speed=arr(lambda sc: sc.hand.approach_speed),
-        carry_speed=arr(lambda sc: sc.hand.carry_speed),
-        aim_rate=aim_rate,
-        finger_rate=finger_rate,
-        lift_force=arr(lambda sc: sc.hand.lift_force),
-        lift_height=arr(lambda sc: sc.hand.lift_height),
-        carry_to=arr(lambda sc: sc.hand.carry_to if sc.hand.carry_to is not None else (np.nan,) * 3),
-        has_carry=np.array([sc.hand.carry_to is not None for sc in scenarios]),
-        release_at=arr(lambda sc: sc.release_at if sc.release_at is not None else np.inf),
-        rotation_paper=rotation_paper,
-        ground_paper=np.array([sc.ground == "paper" for sc in scenarios]),
-        spring_k=arr(lambda sc: sc.ground_spring.k),
-        spring_damping=arr(lambda sc: sc.ground_spring.damping),
-        ground_friction=arr(lambda sc: sc.ground_spring.friction),
-        start_pos=arr(lambda sc: sc.hand.start_position),
-        start_euler=start_euler,
-        start_rot=start_rot,
-        start_forward=start_rot[:, :, 2].copy(),
-        object_start=arr(lambda sc: sc.object.position),
-        palm_mass=mass[:, 0].copy(),
-        object_mass=mass[:, OBJECT_INDEX].copy(),
-        total_mass=mass[:, 0] + mass[:, OBJECT_INDEX],
-        object_radius=radius[:, OBJECT_INDEX].copy(),
-        reach=radius[:, :OBJECT_INDEX] + radius[:, OBJECT_INDEX, None],
-        speed_bound=(finger_rate + aim_rate) * extent,
-        eps_max=eps.max(axis=1),
-        finger_step=finger_rate * dt,
-        finger_step_cos=np.cos(finger_rate * dt),
-        finger_step_sin=np.sin(finger_rate * dt),
-        aim_step=aim_rate * dt,
-        inv_dt=1.0 / dt,
-        dt_palm_mass=dt / mass[:, 0],
-        dt_object_mass=dt / mass[:, OBJECT_INDEX],
-        weight_c=np.array(
-            [[0.0, -GRAVITY * sc.object.mass if sc.gravity else 0.0, 0.0] for sc in scenarios]
-        ).T.copy(),
-        any_release=any(sc.release_at is not None for sc in scenarios),
-        any_paper_rotation=bool(rotation_paper.any()),
-        all_paper_rotation=bool(rotation_paper.all()),
-        any_paper_ground=any(sc.ground == "paper" for sc in scenarios),
-        **geo,
-    )
-    model = Model(**fields, **_level_first(fields))
+        g = by_name[sc.hand.geometry]
+        for p in PARAMS:
+            par[p.name][b] = p.value(sc, g)
+    model = Model(scenarios, par)
     _check_start_overlap(model)
     return model
-
-
-def _level_first(model_fields: dict) -> dict[str, np.ndarray]:
-    """The step's level-first / component-first copies of the geometry (see Model)."""
-    valid = model_fields["slot_valid"].reshape(5, 3).T[:, None, :]  # (3, 1, 5)
-
-    def lf(a: np.ndarray) -> np.ndarray:
-        return np.ascontiguousarray(a.transpose(2, 0, 1))
-
-    reach = lf(model_fields["slot_radius"]) + model_fields["object_radius"][None, :, None]
-    out = {
-        "base_c": lf(model_fields["base"]),
-        "base_rot_c": np.ascontiguousarray(model_fields["base_rotation"].transpose(2, 3, 0, 1)),
-        "length_lf": lf(model_fields["length"]),
-        "ell_lf": lf(model_fields["ell"]),
-        "reach2_lf": np.where(valid, reach * reach, -1.0),
-        "touch2_lf": np.where(valid, (reach + 1e-6) ** 2, -1.0),
-        "upper_lf": lf(model_fields["slot_upper"]),
-    }
-    rest_abd = model_fields["joint_rest"][:, ABDUCTION_INDEX]  # (B, 5)
-    rot = out["base_rot_c"]  # (3 components, 3 columns, B, 5); the same formula as frame_columns
-    c, s = np.cos(rest_abd), np.sin(rest_abd)
-    x, y = rot[:, 0], rot[:, 1]
-    packed = np.empty((FINGER_ROWS, *rest_abd.shape))
-    packed[LF_BASE] = out["base_c"]
-    packed[LF_FRAME] = np.concatenate([c * x + s * y, c * y - s * x, rot[:, 2]])
-    packed[LF_REACH2] = out["reach2_lf"]
-    packed[LF_TOUCH2] = out["touch2_lf"]
-    packed[LF_LENGTH] = out["length_lf"]
-    packed[LF_ELL] = out["ell_lf"]
-    packed[LF_UPPER] = out["upper_lf"]
-    packed[LF_ABD] = rest_abd
-    packed[LF_DELTA] = model_fields["finger_step"][:, None]
-    packed[LF_COS] = model_fields["finger_step_cos"][:, None]
-    packed[LF_SIN] = model_fields["finger_step_sin"][:, None]
-    out["finger_lf"] = packed
-    return out
 
 
 def _load_geometry_for(sc: Scenario) -> HandGeometry:
@@ -312,12 +191,11 @@ def _load_geometry_for(sc: Scenario) -> HandGeometry:
 
 
 def _check_start_overlap(model: Model) -> None:
-    from .kinematics import forward_kinematics
+    from .kinematics import euler_to_matrix, forward_kinematics
 
-    rest = model.joint_rest
-    hand = forward_kinematics(model, model.start_pos, model.start_rot, rest)
+    hand = forward_kinematics(model, model.start_pos, euler_to_matrix(model.start_euler), model.joint_rest)
     dist = np.linalg.norm(hand - model.object_start[:, None, :], axis=-1)
-    gap = dist - model.radius[:, :OBJECT_INDEX] - model.object_radius[:, None]
+    gap = dist - model.reach
     for b in np.flatnonzero((gap < 0).any(axis=1)):
         i = int(np.argmin(gap[b]))
         sc = model.scenarios[b]
@@ -329,6 +207,4 @@ def _check_start_overlap(model: Model) -> None:
         )
 
 
-def rest_finger_frames(model: Model) -> np.ndarray:
-    """(B, 5, 3, 3) proximal frames (before flexion) at the rest abduction."""
-    return finger_frames(model.base_rotation, model.joint_rest[:, ABDUCTION_INDEX])
+__all__ = ["GRAVITY", "OBJECT_INDEX", "PARAMS", "PARAM_DTYPE", "PARTICLE_TYPES", "PTYPE", "Model", "build_model"]

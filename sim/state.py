@@ -1,44 +1,39 @@
-"""The dynamic side of a simulation: a frozen dataclass of arrays with a leading batch axis B.
+"""The dynamic side of a simulation: a named tuple of arrays with a leading batch axis B.
 
 Every particle array follows ``names.PARTICLES`` (15 hand particles, then the object at index 15);
 ``q`` follows ``names.JOINTS``. ``gap`` and ``collided`` are those *of this state's positions*: the
 step computes them after moving, so the next step (and a logger or the metrics) reads them without
-recomputing. Derived flags have functions: ``fingers.joints_done(model, state.collided, state.finger_q)``
-and ``contact.held(state.collided)`` (also ``State.held``).
-
-Memory layout: ``pos``, ``vel``, ``force``, ``stored_force`` and ``local`` are ``(B, N, 3)`` views of
-component-first ``(3, B, N)`` buffers and ``rot`` a ``(B, 3, 3)`` view of a ``(3, 3, B)`` buffer (the
-step works on x, y, z rows; see :func:`components`). They index like any array; ``np.ascontiguousarray``
-gives a packed copy. A State built from ordinary arrays works too (the step is then a little slower).
+recomputing. The compiled step reads and writes the fields by name (``s.pos[b, i, 0]``); every array
+is C-contiguous float64 (bool and int8 for the flags and the phase), the layout :func:`new_state`
+allocates and :func:`as_state` converts to.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from . import contact
-from .kinematics import FINGER_Q0, local_components, world_components
-from .model import Model
-from .names import OBJECT_INDEX, PHASES
+from .infra.jit import jit
+from .contact import contacts, held_all
+from .kinematics import CHAIN_ROWS, FINGER_Q0, euler_into, finger_local, to_world
+from .names import JOINTS, OBJECT_INDEX, PHASES
 
 APPROACH, CLOSE, LIFT, CARRY, RELEASE = (
     PHASES.index(p) for p in ("approach", "close", "lift", "carry", "release")
 )
+N_PARTICLES = OBJECT_INDEX + 1
+N_HAND = OBJECT_INDEX
 
 
-@dataclass(frozen=True, eq=False)
-class State:
+class State(NamedTuple):
     """One instant of B scenarios."""
 
     t: np.ndarray  # (B,) s, simulated time
     phase: np.ndarray  # (B,) int8, index into names.PHASES
     pos: np.ndarray  # (B, 16, 3) m, particle centres (world)
     vel: np.ndarray  # (B, 16, 3) m/s; fingers: position change over the last step / dt
-    force: (
-        np.ndarray
-    )  # (B, 16, 3) N, total force applied in the last step (fingers: the palm's, as in the paper)
+    force: np.ndarray  # (B, 16, 3) N, total force applied in the last step (fingers: the palm's, as the paper)
     stored_force: np.ndarray  # (B, 16, 3) N, the force transferred hand <-> object in the last step:
     #                           object: what the hand gave it (massAdjust N, or the contact cancellation);
     #                           palm and fingers: the opposite
@@ -57,7 +52,7 @@ class State:
     @property
     def held(self) -> np.ndarray:
         """(B,) bool, the force-closure proxy of ``contact.held``."""
-        return contact.held(self.collided)
+        return held_all(self.collided)
 
     @property
     def palm_pos(self) -> np.ndarray:
@@ -75,57 +70,77 @@ class State:
         return self.q[:, FINGER_Q0:]
 
 
-def assemble(**values: np.ndarray) -> State:
-    """A State from all its fields, without the frozen dataclass's ``__init__`` (which sets each of the
-    15 fields through ``object.__setattr__``; the step builds one State per step). Same object as
-    ``State(**values)``."""
-    out = object.__new__(State)
-    out.__dict__.update(values)
-    return out
+# Each field's trailing shape and dtype (the batch axis comes first).
+FIELDS: dict[str, tuple[tuple[int, ...], type]] = {
+    "t": ((), np.float64),
+    "phase": ((), np.int8),
+    "pos": ((N_PARTICLES, 3), np.float64),
+    "vel": ((N_PARTICLES, 3), np.float64),
+    "force": ((N_PARTICLES, 3), np.float64),
+    "stored_force": ((N_PARTICLES, 3), np.float64),
+    "collided": ((N_PARTICLES,), np.bool_),
+    "gap": ((N_HAND,), np.float64),
+    "q": ((len(JOINTS),), np.float64),
+    "rot": ((3, 3), np.float64),
+    "local": ((N_HAND, 3), np.float64),
+    "inst": ((), np.bool_),
+    "ground_on": ((), np.bool_),
+    "lift_start": ((), np.float64),
+    "arm_target": ((3,), np.float64),
+}
+assert tuple(FIELDS) == State._fields
 
 
-def components(x: np.ndarray) -> np.ndarray:
-    """``(B, N, 3)`` -> its ``(3, B, N)`` view (a contiguous array for the State's own buffers)."""
-    return x.transpose(2, 0, 1)
+def new_state(batch: int) -> State:
+    """A State of ``batch`` scenarios with every array allocated (contents undefined)."""
+    return State(*(np.empty((batch, *shape), dtype=dtype) for shape, dtype in FIELDS.values()))
 
 
-def from_components(buf: np.ndarray) -> np.ndarray:
-    """``(3, B, N)`` buffer -> the ``(B, N, 3)`` view a State stores."""
-    return buf.transpose(1, 2, 0)
-
-
-def rot_components(rot: np.ndarray) -> np.ndarray:
-    """``(B, 3, 3)`` -> ``(3, 3, B)`` view: ``[i, j]`` is R_ij for every scenario."""
-    return rot.transpose(1, 2, 0)
-
-
-def initial_state(model: Model) -> State:
-    """The state at t = 0: palm at its start pose, fingers at rest, everything at rest."""
-    b = model.batch
-    finger_q = model.joint_rest.copy()
-    local = np.zeros((3, b, OBJECT_INDEX))
-    local[...] = local_components(model, finger_q)
-    rot = np.empty((3, 3, b))
-    rot[...] = rot_components(model.start_rot)
-    pos = np.empty((3, b, OBJECT_INDEX + 1))
-    pos[:, :, :OBJECT_INDEX] = world_components(model.start_pos.T, rot, local)
-    pos[:, :, OBJECT_INDEX] = model.object_start.T
-    gap = contact.gaps_components(model, pos)
-    q = np.concatenate([model.start_pos, model.start_euler, finger_q], axis=1)
+def as_state(state: State) -> State:
+    """``state`` with every field in the compiled step's layout (a copy only where one is needed)."""
     return State(
-        t=np.zeros(b),
-        phase=np.full(b, APPROACH, dtype=np.int8),
-        pos=from_components(pos),
-        vel=from_components(np.zeros((3, b, OBJECT_INDEX + 1))),
-        force=from_components(np.zeros((3, b, OBJECT_INDEX + 1))),
-        stored_force=from_components(np.zeros((3, b, OBJECT_INDEX + 1))),
-        collided=contact.contact_flags(model, gap),
-        gap=gap,
-        q=q,
-        rot=rot.transpose(2, 0, 1),
-        local=from_components(local),
-        inst=np.ones(b, dtype=bool),
-        ground_on=np.ones(b, dtype=bool),
-        lift_start=np.full(b, np.nan),
-        arm_target=np.full((b, 3), np.nan),
+        *(np.ascontiguousarray(getattr(state, name), dtype=dtype) for name, (_, dtype) in FIELDS.items())
     )
+
+
+@jit
+def copy_scenario(s, n, b):
+    """Scenario ``b`` of state ``s`` into state ``n`` (a scenario that has run its duration stops)."""
+    n.t[b], n.phase[b], n.inst[b], n.ground_on[b], n.lift_start[b] = (
+        s.t[b], s.phase[b], s.inst[b], s.ground_on[b], s.lift_start[b],
+    )  # fmt: skip
+    n.pos[b], n.vel[b], n.force[b], n.stored_force[b] = s.pos[b], s.vel[b], s.force[b], s.stored_force[b]
+    n.collided[b], n.gap[b], n.q[b], n.rot[b], n.local[b] = (
+        s.collided[b], s.gap[b], s.q[b], s.rot[b], s.local[b],
+    )  # fmt: skip
+    n.arm_target[b] = s.arm_target[b]
+
+
+@jit
+def start_scenario(p, s, b, chain):
+    """Scenario ``b`` of ``s`` at t = 0: the palm at its start pose, fingers at rest, everything at rest."""
+    s.t[b], s.phase[b], s.inst[b], s.ground_on[b], s.lift_start[b] = 0.0, APPROACH, True, True, np.nan
+    euler_into(p.start_euler[0], p.start_euler[1], p.start_euler[2], s.rot[b])
+    finger_local(p, p.joint_rest, s.local[b], chain)
+    to_world(p.start_pos, s.rot[b], s.local[b], s.pos[b])
+    for d in range(3):
+        s.pos[b, OBJECT_INDEX, d] = p.object_start[d]
+        s.q[b, d] = p.start_pos[d]
+        s.arm_target[b, d] = np.nan
+    s.q[b, 3:FINGER_Q0] = p.start_euler
+    s.q[b, FINGER_Q0:] = p.joint_rest
+    s.vel[b], s.force[b], s.stored_force[b] = 0.0, 0.0, 0.0
+    contacts(p, s.pos[b], s.gap[b], s.collided[b])
+
+
+@jit
+def _start_batch(par, s, chain):
+    for b in range(par.shape[0]):
+        start_scenario(par[b], s, b, chain)
+
+
+def initial_state(model) -> State:
+    """The state at t = 0 of every scenario of ``model``."""
+    s = new_state(model.batch)
+    _start_batch(model.par, s, np.empty((CHAIN_ROWS, 3)))
+    return s
