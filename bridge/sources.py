@@ -44,16 +44,12 @@ class SimulationSource(TargetSource):
     """
 
     def __init__(self, scenario):
-        from sim.backend import step_function
-        from sim.metrics import MetricsAccumulator
         from sim.model import build_model
-        from sim.state import initial_state
+        from sim.run import Simulation
 
         self.scenario = scenario
-        self.model = build_model([scenario])
-        self.state = initial_state(self.model)
-        self._metrics = MetricsAccumulator(self.model, self.state)
-        self._step = step_function()  # chosen once (GRASPBRIDGE_SIM_BACKEND), not every cycle
+        self._sim = Simulation(build_model([scenario]))
+        self.model = self._sim.model
         self.dt = float(scenario.dt)
         self.total = int(scenario.steps)
         self.description = f"simulation of scenario {scenario.name}"
@@ -63,15 +59,19 @@ class SimulationSource(TargetSource):
         if self._k >= self.total:
             return None
         if self._k > 0:
-            self.state = self._step(self.model, self.state)
-            self._metrics.update(self.model, self.state)
+            self._sim.advance(1)
         self._k += 1
         s = self.state
         return Target(float(s.t[0]), PHASES[int(s.phase[0])], np.array(s.q[0], dtype=float))
 
     def metrics(self):
         """The simulation's evaluation (``sim.metrics.Metrics``) of the steps run so far."""
-        return self._metrics.finish(self.model, self.state)[0]
+        return self._sim.metrics()[0]
+
+    @property
+    def state(self):
+        """The simulation's current state (its arrays are reused two steps later: read, don't keep)."""
+        return self._sim.state
 
 
 class ReplaySource(TargetSource):

@@ -45,8 +45,8 @@ from .kinematics import (
     FLEXION_COLUMN,
     FLEXION_INDEX,
     finger_frame,
-    planar_chain,
     place_finger,
+    planar_chain,
 )
 
 _TWO_PI = 2.0 * math.pi

@@ -1,8 +1,8 @@
 """The paper's five evaluation questions, measured per scenario while a batch runs.
 
-``MetricsAccumulator(model, state0)`` is updated with every new state (``update(model, state)``; it
-keeps no trajectory, only a few (B,) arrays and a reference to the previous state) and
-``finish(model, state)`` returns one :class:`Metrics` per scenario:
+The run keeps one accumulator record per scenario (``ACC_DTYPE``: no trajectory, a few numbers):
+:func:`start` fills it from the initial state, :func:`update` folds in every step (compiled, inside
+the run loop of ``sim.run``), and :func:`finish` turns the records into one :class:`Metrics` each:
 
 1. Does the hand rotate correctly: ``aim_error_deg``, the angle between the palm's forward axis and the
    direction to the object in the first state with the palm in contact.
@@ -18,8 +18,13 @@ keeps no trajectory, only a few (B,) arrays and a reference to the previous stat
 5. Does it look like a grasp: ``grasped``: the thumb and at least two opposing fingers touch the object
    when the grasp closes and still do at the end of holding.
 
-``passed``: grasped, no pass-through and the thresholds of ``THRESHOLDS`` (aim error < 2°, penetration
-< 1 mm, drift < 2 mm; penetration as DexGraspNet's 1 mm).
+A run is also watched for leaving physics: ``diverged`` names the step at which the palm or the object
+had a non-finite or absurd position or speed (beyond ``DIVERGED_M`` m or ``DIVERGED_M_S`` m/s; the
+scenario stops there), and the likely cause; ``left_workspace``: the object went farther than
+``WORKSPACE_M`` from where it started.
+
+``passed``: grasped, no pass-through, not diverged, in the workspace, and the thresholds of
+``THRESHOLDS`` (aim error < 2°, penetration < 1 mm, drift < 2 mm; penetration as DexGraspNet's 1 mm).
 """
 
 from __future__ import annotations
@@ -32,24 +37,39 @@ from typing import Any
 import numpy as np
 
 from . import aim, fingers
-from .kinematics import FINGER_Q0, FLEXION_JOINTS
-from .model import Model
-from .names import FINGERS, HAND_PARTICLES, OBJECT_INDEX, PHASES
-from .state import LIFT, RELEASE, State
+from .infra.jit import jit
+from .kinematics import FINGER_Q0, FLEXION_JOINTS, SLOT_PARTICLE
+from .names import FINGERS, OBJECT_INDEX, PHASES
+from .state import LIFT, RELEASE
 
 THRESHOLDS: dict[str, float] = {"aim_error_deg": 2.0, "max_penetration": 0.001, "drift": 0.002}
+DIVERGED_M = 1.0e4  # m: a palm or object this far from the origin has left physics
+DIVERGED_M_S = 1.0e4  # m/s
+WORKSPACE_M = 3.0  # m: an object this far from its start has left any plausible workspace
 
-# Hand particle columns of each finger.
-_FINGER_COLS = [np.array([i for i, n in enumerate(HAND_PARTICLES) if n.startswith(f + "_")]) for f in FINGERS]
-
-
-def finger_contacts(collided: np.ndarray) -> np.ndarray:
-    """``(B, 16)`` contact flags -> ``(B, 5)`` finger has a phalanx in contact (names.FINGERS order)."""
-    return np.stack([collided[:, cols].any(axis=1) for cols in _FINGER_COLS], axis=1)
-
-
-def _thumb_and_two(fc: np.ndarray) -> np.ndarray:
-    return fc[:, 0] & (fc[:, 1:].sum(axis=1) >= 2)
+ACC_DTYPE = np.dtype(
+    [
+        ("max_penetration", "f8"),
+        ("pass_through", "?"),
+        ("contact_time", "f8"),
+        ("aim_error_deg", "f8"),
+        ("speed_after", "f8"),
+        ("want_contact", "?"),
+        ("want_speed", "?"),
+        ("close_time", "f8"),
+        ("close_rel", "f8", (3,)),
+        ("close_y", "f8", (2,)),  # palm, object
+        ("close_fingers", "u1", (5,)),  # 0/1 (numba has no nested bool arrays)
+        ("close_limits", "u1", (len(FLEXION_JOINTS),)),
+        ("release_time", "f8"),
+        ("hold_rel", "f8", (3,)),
+        ("hold_y", "f8", (2,)),
+        ("hold_fingers", "u1", (5,)),
+        ("max_excursion", "f8"),  # m, farthest the object got from its start
+        ("diverged_at", "i8"),  # step at which the run left physics (-1: never)
+    ],
+    align=True,
+)
 
 
 def _opt(x: float) -> float | None:
@@ -76,6 +96,8 @@ class Metrics:
     close_time: float | None
     release_time: float | None
     final_phase: str
+    left_workspace: bool = False
+    diverged: str | None = None  # why the run stopped early (None: it ran its duration)
 
     @property
     def fingers_in_contact_count(self) -> int:
@@ -91,6 +113,8 @@ class Metrics:
             "drift": self.drift is not None and self.drift < THRESHOLDS["drift"],
             "grasped": self.grasped,
             "no_pass_through": not self.pass_through,
+            "in_workspace": not self.left_workspace,
+            "not_diverged": self.diverged is None,
         }
 
     @property
@@ -117,6 +141,8 @@ class Metrics:
             "close_time": self.close_time,
             "release_time": self.release_time,
             "final_phase": self.final_phase,
+            "left_workspace": self.left_workspace,
+            "diverged": self.diverged,
             "passed": self.passed,
         }
 
@@ -158,6 +184,12 @@ class Metrics:
             ("  lifted", "yes" if self.lifted else "no", ""),
             ("5 grasped (thumb + 2 fingers)", "yes" if self.grasped else "no", mark("grasped")),
             ("  final phase", self.final_phase, ""),
+            (
+                "  object stayed in the workspace",
+                "no" if self.left_workspace else "yes",
+                mark("in_workspace"),
+            ),
+            *([("  diverged", self.diverged, "FAIL")] if self.diverged else []),
             ("passed", "yes" if self.passed else "no", ""),
         ]
         w0 = max(len(r[0]) for r in rows)
@@ -188,112 +220,168 @@ def metrics_table(metrics: Sequence[Metrics]) -> str:
     return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows)
 
 
-class MetricsAccumulator:
-    """Online evaluation of a batch: call ``update`` with every state after the first."""
+@jit
+def finger_contacts(col, out):
+    """Which fingers (names.FINGERS order) have a phalanx in contact, into ``out`` (5,)."""
+    for f in range(5):
+        out[f] = False
+        for k in range(3):
+            i = SLOT_PARTICLE[f, k]
+            if i >= 0 and col[i]:
+                out[f] = True
 
-    def __init__(self, model: Model, state: State):
-        b = model.batch
-        nan3 = np.full((b, 3), np.nan)
-        self.max_penetration = np.maximum(-state.gap.min(axis=1), 0.0)
-        self.pass_through = (state.gap < -model.radius[:, :OBJECT_INDEX]).any(axis=1)
-        self._min_radius = float(model.radius[:, :OBJECT_INDEX].min())
-        self.contact_time = np.full(b, np.nan)
-        self.aim_error = np.full(b, np.nan)
-        self.speed_after = np.full(b, np.nan)
-        self._want_contact = ~state.collided[:, 0]
-        self._want_speed = np.zeros(b, dtype=bool)
-        self._any_want_contact = bool(self._want_contact.any())  # Python flags: no array test per step
-        self._any_want_speed = False
-        self.close_time = np.full(b, np.nan)
-        self.close_rel = nan3.copy()
-        self.close_y = np.full((b, 2), np.nan)  # palm, object
-        self.close_fingers = np.zeros((b, len(FINGERS)), dtype=bool)
-        self.close_limits = np.zeros((b, len(FLEXION_JOINTS)), dtype=bool)
-        self.release_time = np.full(b, np.nan)
-        self.hold_rel = nan3.copy()
-        self.hold_y = np.full((b, 2), np.nan)
-        self.hold_fingers = np.zeros((b, len(FINGERS)), dtype=bool)
-        self._prev = state
-        if state.collided[:, 0].any():  # touching at t = 0
-            self._contact(model, state, state.collided[:, 0])
 
-    def _contact(self, model: Model, state: State, new: np.ndarray) -> None:
-        err = np.degrees(aim.aim_error(state.rot, state.pos[:, 0], state.pos[:, OBJECT_INDEX]))
-        self.aim_error = np.where(new, err, self.aim_error)
-        self.contact_time = np.where(new, state.t, self.contact_time)
-        self._want_contact &= ~new
-        self._want_speed |= new
-        self._any_want_contact = bool(self._want_contact.any())
-        self._any_want_speed = bool(self._want_speed.any())
+@jit
+def _snapshot(s, b, rel, y):
+    for d in range(3):
+        rel[d] = s.pos[b, OBJECT_INDEX, d] - s.pos[b, 0, d]
+    y[0], y[1] = s.pos[b, 0, 1], s.pos[b, OBJECT_INDEX, 1]
 
-    def _snapshot(self, state: State, mask: np.ndarray, rel: np.ndarray, y: np.ndarray, fc=None) -> None:
-        rel[mask] = (state.pos[:, OBJECT_INDEX] - state.pos[:, 0])[mask]
-        y[mask] = np.stack([state.pos[:, 0, 1], state.pos[:, OBJECT_INDEX, 1]], axis=1)[mask]
-        if fc is not None:
-            fc[mask] = finger_contacts(state.collided)[mask]
 
-    def update(self, model: Model, state: State) -> None:
-        """Fold in one new state (cheap: a few array operations unless an event happens)."""
-        depth = np.negative(state.gap.min(axis=1))
-        np.maximum(self.max_penetration, depth, out=self.max_penetration)
-        if depth.max() > self._min_radius:
-            self.pass_through |= (state.gap < -model.radius[:, :OBJECT_INDEX]).any(axis=1)
-        if self._any_want_speed:
-            speed = np.sqrt((state.vel[:, 0] ** 2).sum(axis=1))
-            self.speed_after = np.where(self._want_speed, speed, self.speed_after)
-            self._want_speed[:] = False
-            self._any_want_speed = False
-        if self._any_want_contact:
-            new = self._want_contact & state.collided[:, 0]
-            if new.any():
-                self._contact(model, state, new)
-        prev = self._prev
-        if state.phase.tobytes() != prev.phase.tobytes():  # a phase changed (cheaper than an array test)
-            closed = (state.phase >= LIFT) & (state.phase != RELEASE) & (prev.phase < LIFT)
-            if closed.any():
-                self.close_time[closed] = state.t[closed]
-                self._snapshot(state, closed, self.close_rel, self.close_y, self.close_fingers)
-                self.close_limits[closed] = fingers.at_limit(model, state.q[:, FINGER_Q0:])[closed]
-            released = (state.phase == RELEASE) & (prev.phase != RELEASE)
-            if released.any():
-                self.release_time[released] = state.t[released]
-                self._snapshot(prev, released, self.hold_rel, self.hold_y, self.hold_fingers)
-        self._prev = state
+@jit
+def _palm_contact(a, p, s, b):
+    a.aim_error_deg = math.degrees(aim.aim_error(s.rot[b], s.pos[b, 0], s.pos[b, OBJECT_INDEX]))
+    a.contact_time = s.t[b]
+    a.want_contact = False
+    a.want_speed = True
 
-    def finish(self, model: Model, state: State) -> list[Metrics]:
-        """The metrics of each scenario, given the last state."""
-        end = np.isnan(self.release_time)
-        self._snapshot(state, end, self.hold_rel, self.hold_y, self.hold_fingers)
-        drift = np.sqrt(((self.hold_rel - self.close_rel) ** 2).sum(axis=1))
-        rise = self.hold_y - self.close_y
-        clear = self.hold_y[:, 1] - model.object_radius > 0.0
-        lifted = (rise[:, 1] >= 0.5 * model.lift_height) & clear
-        grasped = _thumb_and_two(self.close_fingers) & _thumb_and_two(self.hold_fingers)
-        out = []
-        for b in range(model.batch):
-            closed = not math.isnan(self.close_time[b])
-            out.append(
-                Metrics(
-                    scenario=model.names[b],
-                    aim_error_deg=_opt(self.aim_error[b]),
-                    palm_speed_after_contact=_opt(self.speed_after[b]),
-                    max_penetration=float(self.max_penetration[b]) + 0.0,
-                    fingers_in_contact=tuple(
-                        f for f, c in zip(FINGERS, self.close_fingers[b], strict=True) if c
-                    ),
-                    joints_at_limit=tuple(
-                        j for j, c in zip(FLEXION_JOINTS, self.close_limits[b], strict=True) if c
-                    ),
-                    pass_through=bool(self.pass_through[b]),
-                    drift=_opt(drift[b]) if closed else None,
-                    object_rise=_opt(rise[b, 1]) if closed else None,
-                    palm_rise=_opt(rise[b, 0]) if closed else None,
-                    lifted=bool(lifted[b]) and closed,
-                    grasped=bool(grasped[b]) and closed,
-                    contact_time=_opt(self.contact_time[b]),
-                    close_time=_opt(self.close_time[b]),
-                    release_time=_opt(self.release_time[b]),
-                    final_phase=PHASES[int(state.phase[b])],
-                )
+
+@jit
+def _depth(a, p, s, b):
+    depth = -s.gap[b, 0]
+    for i in range(s.gap.shape[1]):
+        depth = max(depth, -s.gap[b, i])
+        if s.gap[b, i] < -p.radius[i]:
+            a.pass_through = True
+    a.max_penetration = max(a.max_penetration, depth)
+
+
+@jit
+def start(a, p, s, b):
+    """The accumulator ``a`` (an ACC_DTYPE record) of scenario ``b`` from its initial state ``s``."""
+    a.max_penetration, a.pass_through, a.max_excursion, a.diverged_at = 0.0, False, 0.0, -1
+    a.contact_time, a.aim_error_deg, a.speed_after = np.nan, np.nan, np.nan
+    a.close_time, a.release_time = np.nan, np.nan
+    a.close_rel[:] = np.nan
+    a.close_y[:] = np.nan
+    a.hold_rel[:] = np.nan
+    a.hold_y[:] = np.nan
+    a.close_fingers[:] = 0
+    a.close_limits[:] = 0
+    a.hold_fingers[:] = 0
+    a.want_contact, a.want_speed = True, False
+    _depth(a, p, s, b)
+    if s.collided[b, 0]:  # touching at t = 0
+        _palm_contact(a, p, s, b)
+
+
+@jit
+def _left_physics(p, s, b):
+    for i in (0, OBJECT_INDEX):
+        for d in range(3):
+            x, v = s.pos[b, i, d], s.vel[b, i, d]
+            if not (abs(x) < DIVERGED_M and abs(v) < DIVERGED_M_S):  # also catches nan
+                return True
+    return False
+
+
+@jit
+def update(a, p, prev, s, b, k):
+    """Fold step ``k`` (state ``prev`` -> ``s``) of scenario ``b`` into its accumulator ``a``. Returns
+    False when the run has left physics (``a.diverged_at`` = k): the scenario must stop."""
+    if _left_physics(p, s, b):
+        a.diverged_at = k
+        return False
+    _depth(a, p, s, b)
+    e = 0.0
+    for d in range(3):
+        e += (s.pos[b, OBJECT_INDEX, d] - p.object_start[d]) ** 2
+    a.max_excursion = max(a.max_excursion, math.sqrt(e))
+    if a.want_speed:
+        v = s.vel[b, 0]
+        a.speed_after = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        a.want_speed = False
+    if a.want_contact and s.collided[b, 0]:
+        _palm_contact(a, p, s, b)
+    ph, was = s.phase[b], prev.phase[b]
+    if ph >= LIFT and ph != RELEASE and was < LIFT:  # the grasp closed
+        a.close_time = s.t[b]
+        _snapshot(s, b, a.close_rel, a.close_y)
+        finger_contacts(s.collided[b], a.close_fingers)
+        fingers.at_limit(p, s.q[b, FINGER_Q0:], a.close_limits)
+    if ph == RELEASE and was != RELEASE:  # the end of holding is the state before release
+        a.release_time = s.t[b]
+        _snapshot(prev, b, a.hold_rel, a.hold_y)
+        finger_contacts(prev.collided[b], a.hold_fingers)
+    return True
+
+
+@jit
+def _end_of_holding(acc, s):
+    for b in range(acc.shape[0]):
+        a = acc[b]
+        if math.isnan(a.release_time):
+            _snapshot(s, b, a.hold_rel, a.hold_y)
+            finger_contacts(s.collided[b], a.hold_fingers)
+
+
+def _thumb_and_two(fc: np.ndarray) -> np.ndarray:
+    return fc[:, 0] & (fc[:, 1:].sum(axis=1) >= 2)
+
+
+def _divergence_cause(model, b: int) -> str:
+    """The likely cause of scenario ``b`` leaving physics, in a few words a user can act on."""
+    p = model.par[b]
+    omega_dt = p.dt * math.sqrt(p.spring_k / p.object_mass)
+    if omega_dt > 1.0:
+        limit = 1.0 / math.sqrt(p.spring_k / p.object_mass)
+        return (
+            f"dt = {p.dt:g} s is too large for the ground spring (k = {p.spring_k:g} N/m on "
+            f"{p.object_mass:g} kg needs dt < {limit:.3g} s)"
+        )
+    if p.lift_force > 1000.0 * 9.8 * (p.object_mass + p.palm_mass):
+        return f"hand.lift_force = {p.lift_force:g} N is absurd for the {p.object_mass:g} kg object"
+    return f"check dt = {p.dt:g} s and the forces (hand.lift_force = {p.lift_force:g} N)"
+
+
+def finish(model, acc: np.ndarray, state) -> list[Metrics]:
+    """The metrics of each scenario from its accumulator, given the last state."""
+    _end_of_holding(acc, state)
+    drift = np.sqrt(((acc.hold_rel - acc.close_rel) ** 2).sum(axis=1))
+    rise = acc.hold_y - acc.close_y
+    clear = acc.hold_y[:, 1] - model.object_radius > 0.0
+    lifted = (rise[:, 1] >= 0.5 * model.lift_height) & clear
+    grasped = _thumb_and_two(acc.close_fingers.astype(bool)) & _thumb_and_two(acc.hold_fingers.astype(bool))
+    out = []
+    for b in range(model.batch):
+        a = acc[b]
+        closed = not math.isnan(a.close_time)
+        diverged = None
+        if a.diverged_at >= 0:
+            diverged = (
+                f"diverged at step {int(a.diverged_at)} (t = {a.diverged_at * model.dt[b]:.3f} s): "
+                + _divergence_cause(model, b)
             )
-        return out
+        out.append(
+            Metrics(
+                scenario=model.names[b],
+                aim_error_deg=_opt(a.aim_error_deg),
+                palm_speed_after_contact=_opt(a.speed_after),
+                max_penetration=float(a.max_penetration) + 0.0,
+                fingers_in_contact=tuple(f for f, c in zip(FINGERS, a.close_fingers, strict=True) if c),
+                joints_at_limit=tuple(j for j, c in zip(FLEXION_JOINTS, a.close_limits, strict=True) if c),
+                pass_through=bool(a.pass_through),
+                drift=_opt(drift[b]) if closed else None,
+                object_rise=_opt(rise[b, 1]) if closed else None,
+                palm_rise=_opt(rise[b, 0]) if closed else None,
+                lifted=bool(lifted[b]) and closed,
+                grasped=bool(grasped[b]) and closed,
+                contact_time=_opt(a.contact_time),
+                close_time=_opt(a.close_time),
+                release_time=_opt(a.release_time),
+                final_phase=PHASES[int(state.phase[b])],
+                left_workspace=bool(a.max_excursion > WORKSPACE_M),
+                diverged=diverged,
+            )
+        )
+    return out

@@ -37,7 +37,10 @@ GRAVITY = 9.8  # m/s², along −y
 # Particle type codes, the paper's particle types.
 PARTICLE_TYPES: tuple[str, ...] = ("palm", "proximal", "intermediate", "distal", "object")
 PTYPE = np.array(
-    [0 if n == "palm" else 4 if n == "object" else PARTICLE_TYPES.index(n.rsplit("_", 1)[1]) for n in PARTICLES],
+    [
+        0 if n == "palm" else 4 if n == "object" else PARTICLE_TYPES.index(n.rsplit("_", 1)[1])
+        for n in PARTICLES
+    ],
     dtype=np.int8,
 )
 
@@ -97,7 +100,8 @@ PARAMS: tuple[Param, ...] = (
     Param("finger_rate", (), "f8", "rad/s", "finger closing/opening rate", lambda sc, g: sc.hand.finger_rate),
     Param("lift_force", (), "f8", "N", "the arm's force once the grasp has closed (the paper's handF)",
           lambda sc, g: sc.hand.lift_force),
-    Param("lift_height", (), "f8", "m", "palm rise that ends the lift phase", lambda sc, g: sc.hand.lift_height),
+    Param("lift_height", (), "f8", "m", "palm rise that ends the lift phase",
+          lambda sc, g: sc.hand.lift_height),
     Param("carry_to", (3,), "f8", "m", "where to carry the object after the lift (nan: hover)",
           lambda sc, g: _opt3(sc.hand.carry_to)),
     Param("rotation_paper", (), "?", "", "rotation: paper (Algorithm 4 as written)",
@@ -112,7 +116,8 @@ PARAMS: tuple[Param, ...] = (
     Param("ground_paper", (), "?", "", "ground: paper (spring off at first hand contact)",
           lambda sc, g: sc.ground == "paper"),
     Param("spring_k", (), "f8", "N/m", "ground spring stiffness", lambda sc, g: sc.ground_spring.k),
-    Param("spring_damping", (), "f8", "N·s/m", "ground spring damping", lambda sc, g: sc.ground_spring.damping),
+    Param("spring_damping", (), "f8", "N·s/m", "ground spring damping",
+          lambda sc, g: sc.ground_spring.damping),
     Param("ground_friction", (), "f8", "", "Coulomb coefficient of the ground under the object",
           lambda sc, g: sc.ground_spring.friction),
     # hand geometry, palm frame (see sim.geometry); (finger, phalanx) slots
@@ -122,7 +127,8 @@ PARAMS: tuple[Param, ...] = (
     Param("length", (5, 3), "f8", "m", "bone lengths", lambda sc, g: g.length),
     Param("ell", (5, 3), "f8", "m", "particle offset along its bone (particle_at · length)",
           lambda sc, g: g.particle_at * g.length),
-    Param("slot_radius", (5, 3), "f8", "m", "phalanx sphere radii (0 in the missing slot)", lambda sc, g: g.radius),
+    Param("slot_radius", (5, 3), "f8", "m", "phalanx sphere radii (0 in the missing slot)",
+          lambda sc, g: g.radius),
     Param("joint_min", (19,), "f8", "rad", "finger joint lower limits", lambda sc, g: g.joint_min),
     Param("joint_max", (19,), "f8", "rad", "finger joint upper limits", lambda sc, g: g.joint_max),
     Param("joint_rest", (19,), "f8", "rad", "open pose", lambda sc, g: g.joint_rest),
@@ -207,4 +213,13 @@ def _check_start_overlap(model: Model) -> None:
         )
 
 
-__all__ = ["GRAVITY", "OBJECT_INDEX", "PARAMS", "PARAM_DTYPE", "PARTICLE_TYPES", "PTYPE", "Model", "build_model"]
+__all__ = [
+    "GRAVITY",
+    "OBJECT_INDEX",
+    "PARAMS",
+    "PARAM_DTYPE",
+    "PARTICLE_TYPES",
+    "PTYPE",
+    "Model",
+    "build_model",
+]

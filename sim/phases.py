@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 
 from . import fingers
-from .infra.jit import jit
+from .infra.jit import copy1, jit
 from .kinematics import FINGER_Q0
 from .state import APPROACH, CARRY, CLOSE, LIFT, RELEASE
 
@@ -27,7 +27,7 @@ def advance(p, s, n, b, palm, done):
     joints that have finished closing (filled while closing)."""
     ph = s.phase[b]
     n.lift_start[b] = s.lift_start[b]
-    n.arm_target[b] = s.arm_target[b]
+    copy1(n.arm_target[b], s.arm_target[b])
     if ph == APPROACH and s.collided[b, 0]:
         ph = CLOSE
     closing = False
@@ -45,7 +45,7 @@ def advance(p, s, n, b, palm, done):
             n.arm_target[b, i] = palm[i] if hover else p.carry_to[i]
     if CLOSE <= ph <= CARRY and s.t[b] + 0.5 * p.dt >= p.release_at:
         if math.isnan(n.arm_target[b, 0]):
-            n.arm_target[b] = palm
+            copy1(n.arm_target[b], palm)
         closing = False
         ph = RELEASE
     return ph, closing

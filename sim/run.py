@@ -1,10 +1,15 @@
 """Running scenarios: ``simulate(scenarios)`` steps a batch to the end and evaluates it.
 
-All scenarios of the batch advance together; one whose ``duration`` is shorter than the others' is
-frozen after its last step (its state stops changing, ``t`` included). ``on_step(model, state)`` is
-called after every step with the whole batch's new state (not for the initial state, which is
-``RunResult.initial``); a trajectory logger hooks in there. With ``record=True`` the stacked trajectory
-(initial state first) is kept in memory.
+The whole run is compiled code: :class:`Simulation` enters it once per call of ``advance`` (a whole
+run, or a chunk of steps when a caller wants rows as they come), and inside it every scenario steps,
+its metrics are accumulated (``sim.metrics``) and, when asked, its trajectory is written into arrays
+allocated up front. No Python runs between two steps.
+
+All scenarios of a batch advance together; one whose ``duration`` is shorter than the others' (or one
+that left physics, see ``sim.metrics``) is frozen after its last step: its state stops changing, ``t``
+included. With ``record=True`` the stacked trajectory (initial state first) is returned; with
+``on_chunk(model, rows)`` the rows of every chunk of ``chunk`` steps are handed over as they are
+computed (a ``Trajectory`` of that chunk's rows), which is how the CSV log and progress read them.
 
 Memory: ``simulate`` does not touch the process's allocator; a caller running big batches may call
 ``sim.infra.memory.keep_freed_memory()`` first (the benchmark and ``graspbridge sweep`` do).
@@ -13,26 +18,122 @@ Memory: ``simulate`` does not touch the process's allocator; a caller running bi
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from .backend import step_function
-from .metrics import Metrics, MetricsAccumulator
+from . import metrics
+from .infra.jit import copy1, copy2, jit
+from .metrics import ACC_DTYPE, Metrics
 from .model import Model, build_model
+from .names import JOINTS, PARTICLES
 from .scenario import Scenario
-from .state import State, initial_state
+from .state import State, copy_scenario, initial_state, new_state
+from .step import Scratch, new_scratch, scenario_step
 
 
-@dataclass(frozen=True, eq=False)
-class Trajectory:
-    """Stacked states, initial state first: S = steps + 1 rows (the longest scenario's steps)."""
+class Trajectory(NamedTuple):
+    """Stacked states: ``S`` rows (the whole run: initial state first, S = steps + 1)."""
 
     t: np.ndarray  # (S, B) s
     phase: np.ndarray  # (S, B) int8 index into names.PHASES
     q: np.ndarray  # (S, B, 25) names.JOINTS order
     pos: np.ndarray  # (S, B, 16, 3) m, names.PARTICLES order
     contact: np.ndarray  # (S, B, 16) bool, State.collided
+
+
+def new_trajectory(rows: int, batch: int) -> Trajectory:
+    n = len(PARTICLES)
+    return Trajectory(
+        np.empty((rows, batch)),
+        np.empty((rows, batch), dtype=np.int8),
+        np.empty((rows, batch, len(JOINTS))),
+        np.empty((rows, batch, n, 3)),
+        np.empty((rows, batch, n), dtype=np.bool_),
+    )
+
+
+def _slice(traj: Trajectory, start: int, stop: int) -> Trajectory:
+    """Rows ``start .. stop − 1`` (views, contiguous like the whole)."""
+    return Trajectory(*(a[start:stop] for a in traj))
+
+
+@jit
+def _record(rec, row, s, b):
+    rec.t[row, b] = s.t[b]
+    rec.phase[row, b] = s.phase[b]
+    copy1(rec.q[row, b], s.q[b])
+    copy2(rec.pos[row, b], s.pos[b])
+    copy1(rec.contact[row, b], s.collided[b])
+
+
+@jit
+def _start(par, s, acc):
+    for b in range(par.shape[0]):
+        metrics.start(acc[b], par[b], s, b)
+
+
+@jit
+def _run(par, s, n, acc, k0, k1, w, rec, record):
+    """Steps ``k0 .. k1 − 1`` of every scenario, from ``s``; the states alternate between ``s`` and
+    ``n`` (the last one is in ``n`` if the count is odd). Row ``k − k0`` of ``rec`` gets the state after
+    step ``k`` when ``record``."""
+    for b in range(par.shape[0]):
+        p, a = par[b], acc[b]
+        x, y = s, n
+        for k in range(k0, k1):
+            if k < p.steps and a.diverged_at < 0:
+                scenario_step(p, x, y, b, w)
+                if not metrics.update(a, p, x, y, b, k + 1):
+                    copy_scenario(x, y, b)  # left physics: it stops at its last sound state
+            else:
+                copy_scenario(x, y, b)
+            if record:
+                _record(rec, k - k0, y, b)
+            x, y = y, x
+
+
+class Simulation:
+    """A batch being run: its model, its current state and the metrics so far.
+
+    ``advance(k)`` runs k steps of every scenario in compiled code. The states alternate between two
+    buffers, so a ``state`` read before ``advance`` is overwritten by the step after next: copy what
+    must be kept (``metrics()`` and ``final`` need nothing kept).
+    """
+
+    def __init__(self, model: Model):
+        self.model = model
+        self.initial = initial_state(model)
+        self.state = new_state(model.batch)
+        for a, b in zip(self.state, self.initial, strict=True):
+            a[...] = b
+        self._other: State = new_state(model.batch)
+        self._scratch: Scratch = new_scratch()
+        self.acc = np.zeros(model.batch, dtype=ACC_DTYPE).view(np.recarray)
+        _start(model.par, self.state, self.acc)
+        self.steps_done = 0
+        self._empty = new_trajectory(0, model.batch)
+
+    @property
+    def total_steps(self) -> int:
+        """The longest scenario's number of steps."""
+        return int(self.model.steps.max())
+
+    def advance(self, steps: int = 1, record: Trajectory | None = None) -> None:
+        """Run ``steps`` more steps of every scenario (rows 0 .. steps − 1 of ``record``, if given)."""
+        k0 = self.steps_done
+        _run(
+            self.model.par, self.state, self._other, self.acc, k0, k0 + steps, self._scratch,
+            self._empty if record is None else record, record is not None,
+        )  # fmt: skip
+        if steps % 2:
+            self.state, self._other = self._other, self.state
+        self.steps_done += steps
+
+    def metrics(self) -> list[Metrics]:
+        """The evaluation of every scenario over the steps run so far."""
+        return metrics.finish(self.model, self.acc.copy().view(np.recarray), self.state)
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,51 +145,69 @@ class RunResult:
     trajectory: Trajectory | None  # only with record=True
 
 
-def freeze(old: State, new: State, active: np.ndarray) -> State:
-    """``new`` where ``active`` (B,), else ``old``: scenarios that have run their duration stop."""
-    values = {}
-    for f in fields(State):
-        a, b = getattr(old, f.name), getattr(new, f.name)
-        mask = active.reshape((-1,) + (1,) * (np.ndim(b) - 1))
-        values[f.name] = np.where(mask, b, a)
-    return State(**values)
-
-
 def simulate(
     scenarios: Scenario | Sequence[Scenario],
     *,
-    on_step: Callable[[Model, State], None] | None = None,
     record: bool = False,
-    backend: str | None = None,
+    on_chunk: Callable[[Model, Trajectory], None] | None = None,
+    chunk: int = 500,
 ) -> RunResult:
     """Build the batch, run every scenario for its duration, return the final state and metrics.
 
-    ``backend``: ``auto``, ``compiled`` or ``numpy`` (see ``sim.backend``; default: the
-    ``GRASPBRIDGE_SIM_BACKEND`` environment variable, else auto)."""
-    step = step_function(backend)
-    model = build_model(scenarios)
-    state = initial = initial_state(model)
-    acc = MetricsAccumulator(model, state)
-    total = int(model.steps.max())
-    uniform = bool((model.steps == total).all())
-    rows: list[State] = [state] if record else []
-    for i in range(total):
-        new = step(model, state)
-        if not uniform:
-            new = freeze(state, new, i < model.steps)
-        state = new
-        acc.update(model, state)
-        if on_step is not None:
-            on_step(model, state)
-        if record:
-            rows.append(state)
-    trajectory = None
-    if record:
-        trajectory = Trajectory(
-            t=np.stack([s.t for s in rows]),
-            phase=np.stack([s.phase for s in rows]),
-            q=np.stack([s.q for s in rows]),
-            pos=np.stack([s.pos for s in rows]),
-            contact=np.stack([s.collided for s in rows]),
-        )
-    return RunResult(model, initial, state, acc.finish(model, state), trajectory)
+    ``record``: return the whole trajectory; ``on_chunk(model, rows)``: called after every ``chunk``
+    steps with their rows (a log, progress). Without either the run is one compiled call."""
+    sim = Simulation(build_model(scenarios))
+    total, batch = sim.total_steps, sim.model.batch
+    whole = new_trajectory(total + 1, batch) if record else None
+    if whole is not None:
+        _record_initial(whole, sim.initial)
+    if on_chunk is None:
+        sim.advance(total, None if whole is None else _slice(whole, 1, total + 1))
+    else:
+        buffer = new_trajectory(min(chunk, total), batch) if whole is None else None
+        while sim.steps_done < total:
+            k0 = sim.steps_done
+            n = min(chunk, total - k0)
+            rows = _slice(buffer, 0, n) if whole is None else _slice(whole, k0 + 1, k0 + 1 + n)
+            sim.advance(n, rows)
+            on_chunk(sim.model, rows)
+    return RunResult(sim.model, sim.initial, sim.state, sim.metrics(), whole)
+
+
+def _record_initial(traj: Trajectory, s: State) -> None:
+    traj.t[0], traj.phase[0], traj.q[0], traj.pos[0], traj.contact[0] = s.t, s.phase, s.q, s.pos, s.collided
+
+
+def _entry_points() -> tuple:
+    from .kinematics import _euler_batch, _fk_batch
+    from .metrics import _end_of_holding
+    from .state import _start_batch
+
+    return (_run, _start, _start_batch, _fk_batch, _euler_batch, _end_of_holding)
+
+
+def needs_compile() -> bool:
+    """True when this process's first simulation will compile (numba's cache, in ``sim/__pycache__``
+    or its user-wide cache where that is not writable, has no entry for one of the run's compiled
+    entry points). A caller can say so before the pause."""
+    for fn in _entry_points():
+        if getattr(fn, "signatures", None):
+            continue
+        try:  # numba's own index: empty when missing or written for another version of the source
+            if not fn._cache._cache_file._load_index():
+                return True
+        except Exception:  # pragma: no cover - numba internals changed, or no cache: don't announce
+            return False
+    return False
+
+
+def compile_simulation() -> float:
+    """Compile (or load) everything a run needs, now; returns the seconds it took."""
+    import time
+
+    from .scenario import load_scenario, with_overrides
+
+    start = time.perf_counter()
+    sc = with_overrides(load_scenario("default"), {"duration": 0.02})
+    simulate(sc, record=True)
+    return time.perf_counter() - start

@@ -14,8 +14,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .infra.jit import jit
 from .contact import contacts, held_all
+from .infra.jit import copy1, copy2, jit
 from .kinematics import CHAIN_ROWS, FINGER_Q0, euler_into, finger_local, to_world
 from .names import JOINTS, OBJECT_INDEX, PHASES
 
@@ -33,7 +33,7 @@ class State(NamedTuple):
     phase: np.ndarray  # (B,) int8, index into names.PHASES
     pos: np.ndarray  # (B, 16, 3) m, particle centres (world)
     vel: np.ndarray  # (B, 16, 3) m/s; fingers: position change over the last step / dt
-    force: np.ndarray  # (B, 16, 3) N, total force applied in the last step (fingers: the palm's, as the paper)
+    force: np.ndarray  # (B, 16, 3) N, total force of the last step (fingers: the palm's, as in the paper)
     stored_force: np.ndarray  # (B, 16, 3) N, the force transferred hand <-> object in the last step:
     #                           object: what the hand gave it (massAdjust N, or the contact cancellation);
     #                           palm and fingers: the opposite
@@ -109,11 +109,14 @@ def copy_scenario(s, n, b):
     n.t[b], n.phase[b], n.inst[b], n.ground_on[b], n.lift_start[b] = (
         s.t[b], s.phase[b], s.inst[b], s.ground_on[b], s.lift_start[b],
     )  # fmt: skip
-    n.pos[b], n.vel[b], n.force[b], n.stored_force[b] = s.pos[b], s.vel[b], s.force[b], s.stored_force[b]
-    n.collided[b], n.gap[b], n.q[b], n.rot[b], n.local[b] = (
-        s.collided[b], s.gap[b], s.q[b], s.rot[b], s.local[b],
-    )  # fmt: skip
-    n.arm_target[b] = s.arm_target[b]
+    for dst, src in ((n.pos, s.pos), (n.vel, s.vel), (n.force, s.force), (n.stored_force, s.stored_force)):
+        copy2(dst[b], src[b])
+    copy2(n.rot[b], s.rot[b])
+    copy2(n.local[b], s.local[b])
+    copy1(n.collided[b], s.collided[b])
+    copy1(n.gap[b], s.gap[b])
+    copy1(n.q[b], s.q[b])
+    copy1(n.arm_target[b], s.arm_target[b])
 
 
 @jit

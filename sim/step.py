@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import aim, contact, fingers, forces, integrate, phases
-from .infra.jit import jit
+from .infra.jit import copy1, copy2, fill1, jit
 from .kinematics import CHAIN_ROWS, FINGER_Q0, euler_into, euler_of, finger_local, to_world
 from .names import OBJECT_INDEX
 from .state import APPROACH, CARRY, CLOSE, LIFT, N_HAND, RELEASE, State, as_state, new_state
@@ -88,9 +88,9 @@ def scenario_step(p, s, n, b, w):
     n.t[b] = s.t[b] + p.dt
     n.phase[b] = ph
     n.inst[b] = not coupled
-    n.q[b, 0:3] = w.palm_new
-    n.q[b, 3:FINGER_Q0] = w.euler
-    n.q[b, FINGER_Q0:] = w.finger_q
+    copy1(n.q[b, 0:3], w.palm_new)
+    copy1(n.q[b, 3:FINGER_Q0], w.euler)
+    copy1(n.q[b, FINGER_Q0:], w.finger_q)
 
 
 @jit
@@ -112,9 +112,9 @@ def _forces(p, s, n, b, ph, w):
     if coupled:
         forces.transfer(p, w.f_arm, w.f_obj, w.vp, w.vo, s.inst[b], w.f_palm, w.f_obj_total, w.stored)
     else:
-        w.f_palm[:] = w.f_arm
-        w.f_obj_total[:] = w.f_obj
-        w.stored[:] = 0.0
+        copy1(w.f_palm, w.f_arm)
+        copy1(w.f_obj_total, w.f_obj)
+        fill1(w.stored, 0.0)
         if contact.may_reach(p, w.vp, w.vo, s.gap[b]):
             contact.cancel_into_hand(p, s.pos[b], s.gap[b], w.vp, w.vo, w.f_palm, w.f_obj_total, w.stored)
     return coupled
@@ -125,11 +125,11 @@ def _kinematic_motion(p, s, n, b, ph, closing, w):
     """The palm's turn (approach) and the finger joints (close, release), at the new positions, into
     ``n.rot``, ``n.local``, ``w.euler`` and ``w.finger_q``. Returns whether the chain must be placed
     anew (the palm turned or a joint moved)."""
-    n.rot[b] = s.rot[b]
-    n.local[b] = s.local[b]
-    w.euler[:] = s.q[b, 3:FINGER_Q0]
+    copy2(n.rot[b], s.rot[b])
+    copy2(n.local[b], s.local[b])
+    copy1(w.euler, s.q[b, 3:FINGER_Q0])
     fq = s.q[b, FINGER_Q0:]
-    w.finger_q[:] = fq
+    copy1(w.finger_q, fq)
     moved = False
     if ph == APPROACH and p.rotation_paper:
         euler_into(p.start_euler[0], p.start_euler[1], p.start_euler[2], w.rot)
@@ -147,10 +147,13 @@ def _kinematic_motion(p, s, n, b, ph, closing, w):
                 + (w.obj_new[2] - w.palm_new[2]) * r[2, j]
             )
         fingers.close_fingers(p, fq, w.done, w.obj_local, w.finger_q, n.local[b], w.chain)
-        if np.any(w.finger_q != fq):
+        flexed = False
+        for j in range(fq.shape[0]):
+            flexed = flexed or w.finger_q[j] != fq[j]
+        if flexed:
             moved = True
         else:
-            n.local[b] = s.local[b]
+            copy2(n.local[b], s.local[b])
     elif ph == RELEASE and fingers.open_fingers(p, fq, w.finger_q):
         moved = True
         finger_local(p, w.finger_q, n.local[b], w.chain)
@@ -167,17 +170,17 @@ def _place(p, s, n, b, moved, w):
         for i in range(N_HAND):
             for d in range(3):
                 n.pos[b, i, d] = s.pos[b, i, d] + (w.palm_new[d] - w.palm[d])
-    n.pos[b, OBJECT_INDEX] = w.obj_new
+    copy1(n.pos[b, OBJECT_INDEX], w.obj_new)
     inv_dt = 1.0 / p.dt
     for i in range(N_HAND + 1):
         for d in range(3):
             n.vel[b, i, d] = (n.pos[b, i, d] - s.pos[b, i, d]) * inv_dt
             n.force[b, i, d] = w.f_palm[d]
             n.stored_force[b, i, d] = -w.stored[d]
-    n.vel[b, 0] = w.vp_new
-    n.vel[b, OBJECT_INDEX] = w.vo_new
-    n.force[b, OBJECT_INDEX] = w.f_obj_total
-    n.stored_force[b, OBJECT_INDEX] = w.stored
+    copy1(n.vel[b, 0], w.vp_new)
+    copy1(n.vel[b, OBJECT_INDEX], w.vo_new)
+    copy1(n.force[b, OBJECT_INDEX], w.f_obj_total)
+    copy1(n.stored_force[b, OBJECT_INDEX], w.stored)
 
 
 @jit

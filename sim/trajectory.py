@@ -7,11 +7,9 @@ the scenario, every particle's radius and mass, dt, gravity, units and the grasp
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from . import __version__
 from .infra.csvlog import CsvLogWriter
@@ -53,21 +51,18 @@ def trajectory_meta(scenario: Scenario, model: Any, b: int = 0) -> dict[str, Any
     }
 
 
-def trajectory_row(state: Any, b: int = 0) -> list[Any]:
-    """One log row for scenario ``b`` of ``state``."""
-    return [
-        float(state.t[b]) if np.ndim(state.t) else float(state.t),
-        PHASES[int(state.phase[b])],
-        *state.q[b].tolist(),
-        *state.pos[b].reshape(-1).tolist(),
-        *state.collided[b].astype(int).tolist(),
-    ]
+def trajectory_rows(rows: Any, b: int = 0) -> Iterator[list[Any]]:
+    """The log rows of scenario ``b`` in ``rows`` (a ``sim.run.Trajectory`` of some steps)."""
+    q, pos = rows.q[:, b].tolist(), rows.pos[:, b].reshape(len(rows.t), -1).tolist()
+    contact = rows.contact[:, b].astype(int).tolist()
+    for k, t in enumerate(rows.t[:, b].tolist()):
+        yield [t, PHASES[int(rows.phase[k, b])], *q[k], *pos[k], *contact[k]]
 
 
 class TrajectoryLog:
-    """``on_step`` hook for ``sim.run.simulate`` that writes scenario ``b`` of each step.
+    """``on_chunk`` hook for ``sim.run.simulate`` that writes scenario ``b`` of every step.
 
-    The file and its sidecar are created on the first step (the sidecar needs the built model).
+    The file and its sidecar are created with the first rows (the sidecar needs the built model).
     """
 
     def __init__(self, path: str | Path, scenario: Scenario, b: int = 0):
@@ -76,10 +71,11 @@ class TrajectoryLog:
         self.b = b
         self.writer: CsvLogWriter | None = None
 
-    def __call__(self, model: Any, state: Any) -> None:
+    def __call__(self, model: Any, rows: Any) -> None:
         if self.writer is None:
             self.writer = CsvLogWriter(self.path, COLUMNS, trajectory_meta(self.scenario, model, self.b))
-        self.writer.write(trajectory_row(state, self.b))
+        for row in trajectory_rows(rows, self.b):
+            self.writer.write(row)
 
     def close(self, **meta: Any) -> None:
         if self.writer is not None:

@@ -11,16 +11,18 @@ from sim.infra.errors import ConfigError
 
 
 def prepare_simulation() -> None:
-    """Before a command simulates: check ``GRASPBRIDGE_SIM_BACKEND`` (a bad value is an input error,
-    raised before anything moves) and, when this is the first run on the machine, say on stderr that
-    the simulation kernel is being compiled (about 10 s, once; numba caches it)."""
-    from sim import backend, kernel
+    """Before a command simulates: when this is the first run on the machine (numba's cache has no
+    compiled simulation yet), say on stderr that it is being compiled, and how long that took."""
+    from sim.run import compile_simulation, needs_compile
 
-    if backend.resolve() == "compiled" and kernel.needs_compile():
+    if needs_compile():
         print(
-            "graspbridge: compiling the simulation kernel (first run on this machine, about 10 s)",
+            "graspbridge: compiling the simulation (first run on this machine, about 15 s; cached after)",
             file=sys.stderr,
+            flush=True,
         )
+        seconds = compile_simulation()
+        print(f"graspbridge: compiled in {seconds:.1f} s", file=sys.stderr)
 
 
 def add_hand(p: argparse.ArgumentParser, *, required: bool, default: str | None = None) -> None:

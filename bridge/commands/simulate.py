@@ -32,11 +32,13 @@ def run(args: argparse.Namespace) -> int:
     _shared.prepare_simulation()
     log = TrajectoryLog(args.log, scenario) if args.log else None
     try:
-        result = simulate([scenario], on_step=log)
+        result = simulate([scenario], on_chunk=log)
     finally:
         if log is not None:
             log.close()
     metrics = result.metrics[0]
+    if metrics.diverged:
+        print(f"graspbridge: scenario {scenario.name} {metrics.diverged}", file=sys.stderr)
     if args.json:
         json.dump({"scenario": scenario.flat(), "metrics": metrics.as_dict()}, sys.stdout, indent=2)
         print()
@@ -45,4 +47,4 @@ def run(args: argparse.Namespace) -> int:
         print(metrics.table())
         if args.log:
             print(f"trajectory: {args.log} ({scenario.steps} steps)")
-    return 0
+    return 2 if metrics.diverged else 0

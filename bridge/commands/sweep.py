@@ -97,13 +97,13 @@ def run(args: argparse.Namespace) -> int:
     progress = Progress(f"sweep of {len(scenarios)} scenarios", unit="step")
     done = [0]
 
-    def on_step(model, state) -> None:
-        done[0] += 1
+    def on_chunk(model, rows) -> None:
+        done[0] += len(rows.t)
         progress.update(done[0], steps, "")
 
     _shared.prepare_simulation()
     keep_freed_memory()  # a big batch allocates large arrays every step: reuse them (process-wide)
-    result = simulate([sc for _, sc in scenarios], on_step=on_step if progress.enabled else None)
+    result = simulate([sc for _, sc in scenarios], on_chunk=on_chunk if progress.enabled else None)
     progress.done()
     by_index = dict(zip((i for i, _ in scenarios), result.metrics, strict=True))
     rows = []

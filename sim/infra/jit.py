@@ -14,14 +14,47 @@ from __future__ import annotations
 import numba
 
 
-def jit(fn):
-    """``fn`` compiled by numba (cached where possible); plain Python under NUMBA_DISABLE_JIT=1."""
+def jit(fn=None, *, inline: bool = False):
+    """``fn`` compiled by numba (cached where possible); plain Python under NUMBA_DISABLE_JIT=1.
+
+    ``inline=True`` (``@jit(inline=True)``) inlines the function into its callers at numba's IR level:
+    for the functions that take whole states (named tuples of arrays), so that passing them costs
+    nothing per call."""
+    if fn is None:
+        return lambda f: jit(f, inline=inline)
+    options = {"nogil": True, "error_model": "numpy", "inline": "always" if inline else "never"}
     try:
-        return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+        return numba.njit(cache=True, **options)(fn)
     except RuntimeError:  # "cannot cache function ...: no locator available"
-        return numba.njit(nogil=True, error_model="numpy")(fn)
+        return numba.njit(**options)(fn)
 
 
 def compiled_anything(*functions) -> bool:
     """True when one of ``functions`` has been compiled or loaded in this process."""
     return any(getattr(f, "signatures", None) for f in functions)
+
+
+# Copies between small arrays. numba's slice assignment (``a[:] = b``) checks for overlap and may copy
+# through a temporary, which costs more than the copy itself at these sizes; these are plain loops.
+
+
+@jit
+def copy1(dst, src):
+    """``dst[:] = src`` for 1-D arrays of the same length."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
+
+
+@jit
+def copy2(dst, src):
+    """``dst[:, :] = src`` for 2-D arrays of the same shape."""
+    for i in range(dst.shape[0]):
+        for j in range(dst.shape[1]):
+            dst[i, j] = src[i, j]
+
+
+@jit
+def fill1(dst, value):
+    """``dst[:] = value`` for a 1-D array."""
+    for i in range(dst.shape[0]):
+        dst[i] = value

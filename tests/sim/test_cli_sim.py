@@ -104,32 +104,14 @@ def test_bad_input_is_exit_2_with_one_line(capsys):
     assert "--grid" in capsys.readouterr().err
 
 
-def test_a_bad_simulation_backend_is_one_line_and_exit_2(capsys, monkeypatch):
-    monkeypatch.setenv("GRASPBRIDGE_SIM_BACKEND", "gpu")
-    for command in (["simulate"], ["dry-run"], ["sweep", "--grid", "object.mass=0.1,0.2"]):
-        assert main(command) == 2, command
-        err = capsys.readouterr().err.strip()
-        assert err.count("\n") == 0 and "GRASPBRIDGE_SIM_BACKEND" in err and "'gpu'" in err, err
-
-
-def test_the_numpy_backend_runs_the_same_grasp(capsys, monkeypatch):
-    assert main(["simulate", "--json"]) == 0
-    compiled = json.loads(capsys.readouterr().out)["metrics"]
-    monkeypatch.setenv("GRASPBRIDGE_SIM_BACKEND", "numpy")
-    assert main(["simulate", "--json"]) == 0
-    reference = json.loads(capsys.readouterr().out)["metrics"]
-    assert reference["passed"] and reference["fingers_in_contact"] == compiled["fingers_in_contact"]
-    assert abs(reference["drift"] - compiled["drift"]) < 1e-9
-
-
 def test_the_first_compile_is_announced_on_stderr(capsys, monkeypatch):
-    from sim import kernel
+    from sim import run
 
-    monkeypatch.setattr(kernel, "needs_compile", lambda: True)
+    monkeypatch.setattr(run, "needs_compile", lambda: True)
     assert main(["simulate", "--json"]) == 0
     captured = capsys.readouterr()
-    assert "compiling the simulation kernel" in captured.err
+    assert "compiling the simulation" in captured.err and "compiled in" in captured.err
     assert json.loads(captured.out)["metrics"]["passed"]  # stdout stays pure JSON
-    monkeypatch.setattr(kernel, "needs_compile", lambda: False)
+    monkeypatch.setattr(run, "needs_compile", lambda: False)
     assert main(["simulate", "--json"]) == 0
     assert capsys.readouterr().err == ""

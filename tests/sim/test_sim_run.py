@@ -9,12 +9,16 @@ from sim.scenario import load_scenario
 from sim.state import initial_state
 
 
-def test_on_step_is_called_after_every_step_and_record_stacks_states():
+def test_on_chunk_gets_every_step_in_order_and_record_stacks_states():
     sc = load_scenario("default", ["duration=0.5"])
-    calls = []
-    r = simulate([sc], on_step=lambda model, state: calls.append(float(state.t[0])), record=True)
-    assert len(calls) == sc.steps == 50
-    assert_allclose(calls, np.arange(1, 51) * 0.01)
+    chunks = []
+    r = simulate([sc], on_chunk=lambda model, rows: chunks.append(rows.t[:, 0].copy()), chunk=16)
+    assert [len(c) for c in chunks] == [16, 16, 16, 2] and sc.steps == 50
+    assert_allclose(np.concatenate(chunks), np.arange(1, 51) * 0.01)
+    recorded = simulate([sc], record=True, on_chunk=lambda model, rows: None, chunk=7).trajectory
+    r = simulate([sc], record=True)
+    for a, b in zip(recorded, r.trajectory, strict=True):
+        assert np.array_equal(a, b)  # chunked or whole, the same rows
     tr = r.trajectory
     assert tr.t.shape == (51, 1) and tr.phase.shape == (51, 1)
     assert tr.q.shape == (51, 1, len(JOINTS))
@@ -83,3 +87,19 @@ def test_initial_state_is_at_rest_in_the_start_pose():
     assert_allclose(s.q[0, 3:6], [0.1, 0.2, 0.3])
     assert_allclose(s.vel, 0.0) and s.inst[0] and s.ground_on[0]
     assert np.isnan(s.lift_start[0]) and np.isnan(s.arm_target).all()
+
+
+def test_a_diverging_run_stops_and_names_the_step_and_the_cause():
+    # a 10 g ball with the ground spring 1e9 N/m at dt = 0.01 s: explicit Euler blows up
+    sc = load_scenario("default", ["ground_spring.k=1000000000.0", "object.mass=0.01"])
+    m = simulate([sc]).metrics[0]
+    assert m.diverged is not None and "diverged at step" in m.diverged and "ground spring" in m.diverged
+    assert not m.passed and not m.checks["not_diverged"]
+    fine = simulate([load_scenario("default")]).metrics[0]
+    assert fine.diverged is None and fine.passed
+
+
+def test_an_object_thrown_out_of_the_workspace_never_passes():
+    m = simulate([load_scenario("default", ["hand.lift_force=100000.0"])]).metrics[0]
+    assert m.left_workspace or m.diverged
+    assert not m.passed
