@@ -100,7 +100,7 @@ def aim_step(r, palm, obj, max_angle):
     c0, c1, c2 = y1 * p2 - y2 * p1, y2 * p0 - y0 * p2, y0 * p1 - y1 * p0
     beta = math.atan2(c0 * f0 + c1 * f1 + c2 * f2, y0 * p0 + y1 * p1 + y2 * p2)
     roll = min(max(beta, -max_angle), max_angle)
-    rolled = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2) > _NO_UP and abs(roll) > _NEGLIGIBLE
+    rolled = dist > _NO_TARGET and math.sqrt(p0 * p0 + p1 * p1 + p2 * p2) > _NO_UP and abs(roll) > _NEGLIGIBLE
     if rolled:
         rotate_about(r, f0, f1, f2, roll)
     return turned or rolled

@@ -28,40 +28,30 @@ def test_bench_bridge_with_wire_timing_reports_the_wire_maximum():
     assert abs(result["wire_max_hz"] - 1e6 / (10 * (16 + 12 * 3))) < 1e-6
 
 
-def test_bench_sim_measures_both_backends_and_judges_the_targets():
+def test_bench_sim_splits_the_time_and_judges_the_targets():
     bench = _load("bench_sim")
     lines = []
-    code = bench.main(["--repeat", "1", "--batch", "8", "--duration", "0.2", "--json"], out=lines.append)
-    assert code == 0
+    argv = ["--repeat", "1", "--batch", "8", "--duration", "0.2", "--json", "--no-compile", "--no-cli"]
+    assert bench.main(argv, out=lines.append) == 0
     assert len(lines) == 1  # --json: one object, nothing else
     result = json.loads(lines[0])
     assert result["steps"] == 20 and result["batch_steps"] == 20 and result["batch"] == 8
-    assert set(result["backends"]) == {"compiled", "numpy"}
-    for figures in result["backends"].values():
-        for key in ("single_steps_per_s", "step_only_steps_per_s", "batch_scenario_steps_per_s", "batch_s"):
-            assert figures[key] > 0, key
-        assert figures["warmup_s"] >= 0
+    for split in (result["single"], result["batch_split"]):
+        assert split["total"] > 0 and split["run"] > 0 and split["steps"] > 0 and split["python"] > 0
+        assert abs(split["total"] - split["run"] - split["python"]) < 1e-9
+    assert result["single_steps_per_s"] == 20 / result["single"]["total"]
+    assert result["batch_scenario_steps_per_s"] == 8 * 20 / result["batch_split"]["total"]
     targets = result["targets"]
-    assert targets["backend"] == "compiled"
-    compiled = result["backends"]["compiled"]
-    assert targets["single"]["target"] == 20_000 and targets["batch"]["target"] == 1_000_000
-    assert targets["single"]["value"] == compiled["single_steps_per_s"]
-    assert targets["batch"]["value"] == compiled["batch_scenario_steps_per_s"]
-    assert targets["single"]["met"] == (targets["single"]["value"] >= 20_000)
-    assert targets["batch"]["met"] == (targets["batch"]["value"] >= 1_000_000)
-    ratios, numpy_ = result["ratios"], result["backends"]["numpy"]
-    assert ratios["single"] == compiled["single_steps_per_s"] / numpy_["single_steps_per_s"]
-    assert ratios["batch"] == compiled["batch_scenario_steps_per_s"] / numpy_["batch_scenario_steps_per_s"]
+    assert set(targets) == {"single", "batch"}  # the subprocess figures were skipped
+    assert targets["single"]["target"] == 200_000 and targets["batch"]["target"] == 1_500_000
+    assert targets["single"]["met"] == (result["single_steps_per_s"] >= 200_000)
 
 
-def test_bench_sim_text_report_for_one_backend_has_figures_and_verdicts_but_no_ratio():
+def test_bench_sim_text_report_names_the_split_and_the_verdicts():
     bench = _load("bench_sim")
     lines = []
-    code = bench.main(
-        ["--backend", "numpy", "--repeat", "1", "--batch", "4", "--duration", "0.1"], out=lines.append
-    )
-    assert code == 0
+    argv = ["--repeat", "1", "--batch", "4", "--duration", "0.1", "--no-compile", "--no-cli"]
+    assert bench.main(argv, out=lines.append) == 0
     text = "\n".join(lines)
-    assert "numpy backend:" in text and "compiled backend:" not in text
-    assert "targets (numpy backend" in text and "steps/s" in text
-    assert "compiled/numpy" not in text
+    assert "steps/s with metrics" in text and "steps alone" in text and "Python" in text
+    assert "target single" in text and "target batch" in text and "compile" not in text.split("target")[-1]

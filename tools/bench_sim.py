@@ -1,278 +1,212 @@
-"""Benchmark the simulation on one core, compiled and numpy backends side by side.
+"""Benchmark the simulation on one core: run speed, where the time goes, compile time, CLI start-up.
 
-    .venv/bin/python tools/bench_sim.py [--backend both|compiled|numpy] [--repeat N] [--batch B]
-                                        [--duration S] [--json] [--profile] [--no-mallopt]
+    .venv/bin/python tools/bench_sim.py [--repeat N] [--batch B] [--duration S] [--json]
+                                        [--no-compile] [--no-cli] [--no-mallopt]
 
-For each backend (``sim.backend``: ``compiled`` is the numba kernel and the default, ``numpy`` the
-reference) it measures, on the default scenario (its full duration, or ``--duration`` seconds):
+On the default scenario (its full duration, or ``--duration`` seconds) it measures, each figure the
+median of ``--repeat`` runs in this one process:
 
-- one scenario: steps/s of ``sim.run.simulate`` (metrics included) and of the backend's ``step()``
-  alone (``sim.backend.step_function``), looped over the same number of steps;
-- a batch of ``--batch`` (default 1024) scenarios: scenario-steps/s of ``simulate``. The batch varies
-  object position, radius and mass over a grid so the scenarios are in different phases at once.
+- one scenario: steps/s of ``sim.run.simulate`` with metrics (the whole call: model, run, metrics),
+  and its split into the compiled run (steps and the metrics accumulated inside it), the steps alone
+  (the same compiled steps without the metrics), and Python (building the model and state, turning
+  the accumulators into ``Metrics``);
+- a batch of ``--batch`` (default 1024) scenarios: scenario-steps/s of ``simulate``, split the same
+  way. The batch varies object position, radius and mass over a grid so the scenarios are in
+  different phases at once;
+- the first compile on a fresh machine: a subprocess with an empty numba cache (``NUMBA_CACHE_DIR``
+  in a new temporary directory) compiles everything a run needs (``--no-compile`` skips it);
+- a warm ``graspbridge simulate`` (default scenario, no log): wall time of the whole command in a
+  subprocess, median of 3 (``--no-cli`` skips it).
 
-Each figure is the median of ``--repeat`` runs (the batch: of ``max(1, repeat // 2)``); the backends
-are timed in turns within each repeat, so the compiled/numpy speed ratios printed at the end are
-measured in the same run under the same load. Each backend is warmed up first, untimed; the first
-compiled run on a machine (or after ``sim/kernel.py`` changes) JIT-compiles the kernel, about 10 s,
-then numba's cache loads it; a first call longer than 1 s is reported. Targets (issue 2), judged on
-the compiled backend (the default; on numpy when only numpy is measured): 20,000 steps/s single,
-1,000,000 scenario-steps/s for a batch of 1024.
-
-``--json`` prints one JSON object instead of the text: ``backends.<name>`` with ``warmup_s``,
-``single_steps_per_s``, ``step_only_steps_per_s``, ``batch_scenario_steps_per_s``, ``batch_s``;
-``targets`` (backend, target, value and met for ``single`` and ``batch``); ``ratios`` (compiled/numpy:
-``single``, ``step_only``, ``batch``; only when both ran). ``--profile`` prints where one
-single-scenario ``simulate`` spends its time, per backend (to stderr with ``--json``). The benchmark
-first asks glibc to keep freed memory for reuse (``sim.infra.memory.keep_freed_memory``, as ``graspbridge
-sweep`` does); ``--no-mallopt`` measures without it. Everything runs on one core (thread counts of
-the numeric libraries and numba are set to 1 before they load).
+Targets: one scenario ≥ 200,000 steps/s, a batch of 1024 ≥ 1,500,000 scenario-steps/s, the first
+compile ≤ 15 s, a warm ``simulate`` ≤ 1.0 s. The machines are shared: compare the split and the
+ratios, not only the absolute figures. ``--json`` prints one JSON object instead of the text.
+Everything runs on one core (thread counts of numba and the numeric libraries set to 1 first).
 """
 
 from __future__ import annotations
 
 import os
 
-# One core: set before numpy and numba are imported.
-for _var in (
-    "OMP_NUM_THREADS",
-    "OPENBLAS_NUM_THREADS",
-    "MKL_NUM_THREADS",
-    "NUMEXPR_NUM_THREADS",
-    "NUMBA_NUM_THREADS",
-):
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ[_var] = "1"
 
 import argparse  # noqa: E402
 import itertools  # noqa: E402
 import json  # noqa: E402
 import statistics  # noqa: E402
+import subprocess  # noqa: E402
 import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
-from functools import partial  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
 
-from sim.backend import resolve, step_function  # noqa: E402
-from sim.infra.errors import ConfigError  # noqa: E402
+import numba  # noqa: E402
+
 from sim.infra.memory import keep_freed_memory  # noqa: E402
 from sim.model import build_model  # noqa: E402
-from sim.run import simulate  # noqa: E402
-from sim.scenario import Scenario, load_scenario, with_overrides  # noqa: E402
-from sim.state import initial_state  # noqa: E402
+from sim.run import Simulation  # noqa: E402
+from sim.scenario import load_scenario, with_overrides  # noqa: E402
+from sim.state import copy_scenario, new_state  # noqa: E402
+from sim.step import new_scratch, scenario_step  # noqa: E402
 
-TARGET_SINGLE = 20_000
-TARGET_BATCH = 1_000_000
-TARGET_BATCH_SIZE = 1024
-BACKENDS = ("compiled", "numpy")
-SLOW_WARMUP_S = 1.0
+TARGETS = {"single": 200_000.0, "batch": 1_500_000.0, "compile_s": 15.0, "cli_s": 1.0}
 
 
-def base_scenario(duration: float | None) -> Scenario:
-    """The default scenario, with its ``duration`` (s) replaced when given."""
+@numba.njit(nogil=True, error_model="numpy")
+def _steps_only(par, s, n, w, steps):
+    """The compiled steps of every scenario with nothing else (no metrics): the floor of a run."""
+    for b in range(par.shape[0]):
+        p = par[b]
+        x, y = s, n
+        for k in range(steps):
+            if k < p.steps:
+                scenario_step(p, x, y, b, w)
+            else:
+                copy_scenario(x, y, b)
+            x, y = y, x
+
+
+def _batch_scenarios(duration: float | None, batch: int) -> list:
     base = load_scenario("default")
-    return base if duration is None else with_overrides(base, {"duration": duration}, where="--duration")
-
-
-def batch_scenarios(n: int, base: Scenario) -> list[Scenario]:
-    """``n`` variations of ``base`` (object x, z, radius and mass)."""
-    grid = itertools.product(
-        (-0.06, -0.03, 0.0, 0.03, 0.06, 0.09, 0.12, 0.15),  # x
-        (0.24, 0.27, 0.30, 0.33),  # z
-        (0.025, 0.03, 0.035, 0.04, 0.045, 0.05, 0.055, 0.06),  # radius
-        (0.3, 0.5, 1.0, 2.0),  # mass
+    if duration is not None:
+        base = with_overrides(base, {"duration": duration})
+    grid = itertools.cycle(
+        itertools.product((-0.04, 0.0, 0.04), (0.25, 0.3, 0.35), (0.03, 0.04, 0.05), (0.2, 0.5, 1.0))
     )
     out = []
-    for i, (x, z, r, m) in enumerate(itertools.islice(itertools.cycle(grid), n)):
-        values = {"name": f"bench#{i}", "object.position": [x, r, z], "object.radius": r, "object.mass": m}
+    for i, (x, z, r, m) in zip(range(batch), grid, strict=False):
+        values = {"name": f"b{i}", "object.position": [x, r, z], "object.radius": r, "object.mass": m}
         out.append(with_overrides(base, values))
     return out
 
 
-def timed(fn: Callable[[], object]) -> float:
-    """Wall-clock seconds of one call of ``fn``."""
-    start = time.perf_counter()
-    fn()
-    return time.perf_counter() - start
+def _split(scenarios: list) -> dict[str, float]:
+    """Seconds of one simulate() of ``scenarios``, split: python (model, state, metrics objects), run
+    (compiled: steps + metrics), steps (compiled steps alone)."""
+    t0 = time.perf_counter()
+    sim = Simulation(build_model(scenarios))
+    t1 = time.perf_counter()
+    sim.advance(sim.total_steps)
+    t2 = time.perf_counter()
+    sim.metrics()
+    t3 = time.perf_counter()
+    model, total = sim.model, sim.total_steps
+    s, n = new_state(model.batch), new_state(model.batch)
+    for a, b in zip(s, sim.initial, strict=True):
+        a[...] = b
+    w = new_scratch()
+    t4 = time.perf_counter()
+    _steps_only(model.par, s, n, w, total)
+    t5 = time.perf_counter()
+    return {"total": (t1 - t0) + (t2 - t1) + (t3 - t2), "python": (t1 - t0) + (t3 - t2), "run": t2 - t1,
+            "steps": t5 - t4}  # fmt: skip
 
 
-def chosen_backends(option: str) -> tuple[list[str], list[str]]:
-    """(backends to measure, notes): ``both`` measures numpy alone, with a note, when numba is missing.
-    Raises ConfigError when a single named backend cannot run."""
-    if option != "both":
-        return [resolve(option)], []
-    try:
-        resolve("compiled")
-    except ConfigError as exc:
-        return ["numpy"], [f"compiled backend skipped: {exc}"]
-    return list(BACKENDS), []
+def _median_split(scenarios: list, repeat: int) -> dict[str, float]:
+    runs = [_split(scenarios) for _ in range(repeat)]
+    return {k: statistics.median(r[k] for r in runs) for k in runs[0]}
 
 
-def measure(backends: list[str], base: Scenario, batch: list[Scenario], repeat: int) -> dict[str, dict]:
-    """Warm up, then time every backend in turns; the figures per backend (see the module docstring).
-    ``warmup_s`` is the first ``simulate`` call's time (the compiled kernel's JIT or cache load)."""
-    single = [base]
-    steps = base.steps
-    batch_size, b_steps = len(batch), max(s.steps for s in batch)
-    model = build_model(single)
-    state0 = initial_state(model)
-
-    def raw(step) -> None:
-        s = state0
-        for _ in range(steps):
-            s = step(model, s)
-
-    warmup = {}
-    for name in backends:  # imports, geometry cache, the compiled kernel's JIT or cache load
-        warmup[name] = timed(partial(simulate, single, backend=name))
-        simulate(batch[:8], backend=name)
-        raw(step_function(name))
-
-    times: dict[str, dict[str, list[float]]] = {n: {"single": [], "raw": [], "batch": []} for n in backends}
-    for r in range(repeat):
-        for name in backends:
-            step = step_function(name)
-            times[name]["single"].append(timed(partial(simulate, single, backend=name)))
-            times[name]["raw"].append(timed(partial(raw, step)))
-            if r < max(1, repeat // 2):
-                times[name]["batch"].append(timed(partial(simulate, batch, backend=name)))
-
-    out = {}
-    for name in backends:
-        t_single, t_raw, t_batch = (statistics.median(times[name][k]) for k in ("single", "raw", "batch"))
-        out[name] = {
-            "warmup_s": warmup[name],
-            "single_steps_per_s": steps / t_single,
-            "step_only_steps_per_s": steps / t_raw,
-            "batch_scenario_steps_per_s": batch_size * b_steps / t_batch,
-            "batch_s": t_batch,
-        }
-    return out
-
-
-def verdicts(figures: dict[str, dict]) -> dict:
-    """The issue-2 targets, judged on the compiled backend (or numpy when it alone was measured)."""
-    name = "compiled" if "compiled" in figures else next(iter(figures))
-    single = figures[name]["single_steps_per_s"]
-    batch = figures[name]["batch_scenario_steps_per_s"]
-    return {
-        "backend": name,
-        "single": {"target": TARGET_SINGLE, "value": single, "met": single >= TARGET_SINGLE},
-        "batch": {"target": TARGET_BATCH, "value": batch, "met": batch >= TARGET_BATCH},
-    }
-
-
-def ratios(figures: dict[str, dict]) -> dict[str, float] | None:
-    """compiled/numpy speed ratios (single simulate, step alone, batch), or None unless both ran."""
-    if not all(n in figures for n in BACKENDS):
-        return None
-    c, n = figures["compiled"], figures["numpy"]
-    keys = {"single": "single_steps_per_s", "step_only": "step_only_steps_per_s"}
-    keys["batch"] = "batch_scenario_steps_per_s"
-    return {k: c[v] / n[v] for k, v in keys.items()}
-
-
-def report(result: dict, out: Callable[[str], None]) -> None:
-    """The text form of ``result`` (the object ``--json`` prints)."""
-    steps, b_steps, size = result["steps"], result["batch_steps"], result["batch"]
-    for name, fig in result["backends"].items():
-        out(f"{name} backend:")
-        out(
-            f"    single scenario (B=1, {steps} steps): {fig['single_steps_per_s']:,.0f} steps/s "
-            f"(simulate, with metrics), {fig['step_only_steps_per_s']:,.0f} steps/s (step() alone)"
+def _cold_compile() -> float:
+    code = "from sim.run import compile_simulation; print(compile_simulation())"
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(ROOT))
+        out = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
         )
-        out(
-            f"    batch of {size}: {fig['batch_scenario_steps_per_s']:,.0f} scenario-steps/s "
-            f"({fig['batch_s']:.2f} s for {b_steps} steps)"
-        )
-    tg = result["targets"]
-    scope = "" if size == TARGET_BATCH_SIZE else f"; the targets are for a batch of {TARGET_BATCH_SIZE}"
-    out(f"targets ({tg['backend']} backend, median of {result['repeat']} runs{scope}):")
-    for key, label, unit in (("single", "single", "steps/s"), ("batch", "batch", "scenario-steps/s")):
-        v = tg[key]
-        out(f"    {label} {v['target']:,} {unit}: {'met' if v['met'] else 'NOT met'} ({v['value']:,.0f})")
-    if result["ratios"] is not None:
-        r = result["ratios"]
-        out(
-            f"compiled/numpy speed: single {r['single']:.1f}x (step() alone {r['step_only']:.1f}x), "
-            f"batch of {size} {r['batch']:.1f}x"
-        )
+    return float(out.stdout.strip().splitlines()[-1])
 
 
-def profile(backends: list[str], base: Scenario, stream) -> None:
-    """cProfile of one single-scenario ``simulate`` per backend, printed to ``stream``."""
-    import cProfile
-    import pstats
+def _cli_wall(repeat: int = 3) -> float:
+    cmd = [sys.executable, "-m", "bridge", "simulate"]
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    subprocess.run(cmd, env=env, capture_output=True, check=True)  # warm: the cache is filled
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, env=env, capture_output=True, check=True)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
 
-    for name in backends:
-        print(f"--- profile: {name} backend, one scenario ---", file=stream)
-        prof = cProfile.Profile()
-        prof.enable()
-        simulate([base], backend=name)
-        prof.disable()
-        pstats.Stats(prof, stream=stream).sort_stats("tottime").print_stats(25)
+
+def _verdict(value: float, target: float, *, lower_is_better: bool = False) -> dict:
+    met = value <= target if lower_is_better else value >= target
+    return {"value": value, "target": target, "met": met}
 
 
 def main(argv: list[str] | None = None, out: Callable[[str], None] = print) -> int:
-    ap = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0],
-        epilog="\n".join(__doc__.splitlines()[2:]),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    ap.add_argument("--backend", choices=("both", *BACKENDS), default="both", help="default: both")
-    ap.add_argument("--repeat", type=int, default=5, help="runs per figure, median taken (default 5)")
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=5, help="runs per figure (median; default 5)")
+    ap.add_argument("--batch", type=int, default=1024, help="scenarios in the batch (default 1024)")
     ap.add_argument(
-        "--batch", type=int, default=TARGET_BATCH_SIZE, help="scenarios in the batch (default 1024)"
+        "--duration", type=float, default=None, help="simulated seconds (default: the scenario's)"
     )
-    ap.add_argument("--duration", type=float, help="simulated seconds per scenario (default: the scenario's)")
-    ap.add_argument("--json", action="store_true", help="print one JSON object instead of the text")
-    ap.add_argument("--profile", action="store_true", help="cProfile one single-scenario run per backend")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument("--no-compile", action="store_true", help="skip the cold-compile measurement")
+    ap.add_argument("--no-cli", action="store_true", help="skip the warm `graspbridge simulate` measurement")
     ap.add_argument("--no-mallopt", action="store_true", help="leave glibc's malloc settings alone")
     args = ap.parse_args(argv)
     if args.repeat < 1 or args.batch < 1:
-        ap.error("--repeat and --batch must be at least 1")
-    try:
-        backends, notes = chosen_backends(args.backend)
-        base = base_scenario(args.duration)
-    except ConfigError as exc:
-        print(f"bench_sim: {exc}", file=sys.stderr)
-        return 2
-
-    tuned = False if args.no_mallopt else keep_freed_memory()
-    batch = batch_scenarios(args.batch, base)
-    figures = measure(backends, base, batch, args.repeat)
-    result = {
-        "mallopt": tuned,
-        "notes": notes,
-        "repeat": args.repeat,
+        ap.error("--repeat and --batch must be >= 1")
+    if not args.no_mallopt:
+        keep_freed_memory()
+    single = _batch_scenarios(args.duration, 1)
+    batch = _batch_scenarios(args.duration, args.batch)
+    t0 = time.perf_counter()
+    _split(single)  # warm-up: loads (or compiles) the cached code, compiles _steps_only
+    warmup = time.perf_counter() - t0
+    steps = single[0].steps
+    one = _median_split(single, args.repeat)
+    many = _median_split(batch, max(1, args.repeat // 2))
+    batch_steps = max(sc.steps for sc in batch)
+    result: dict = {
+        "steps": steps,
         "batch": args.batch,
-        "duration_s": base.duration,
-        "steps": base.steps,
-        "batch_steps": max(s.steps for s in batch),
-        "backends": figures,
-        "targets": verdicts(figures),
-        "ratios": ratios(figures),
+        "batch_steps": batch_steps,
+        "warmup_s": warmup,
+        "single": {k: v for k, v in one.items()},
+        "batch_split": {k: v for k, v in many.items()},
+        "single_steps_per_s": steps / one["total"],
+        "single_steps_only_per_s": steps / one["steps"],
+        "batch_scenario_steps_per_s": args.batch * batch_steps / many["total"],
+        "batch_steps_only_per_s": args.batch * batch_steps / many["steps"],
     }
+    targets = {
+        "single": _verdict(result["single_steps_per_s"], TARGETS["single"]),
+        "batch": _verdict(result["batch_scenario_steps_per_s"], TARGETS["batch"]),
+    }
+    if not args.no_compile:
+        result["compile_s"] = _cold_compile()
+        targets["compile_s"] = _verdict(result["compile_s"], TARGETS["compile_s"], lower_is_better=True)
+    if not args.no_cli:
+        result["cli_simulate_s"] = _cli_wall()
+        targets["cli_s"] = _verdict(result["cli_simulate_s"], TARGETS["cli_s"], lower_is_better=True)
+    result["targets"] = targets
     if args.json:
         out(json.dumps(result))
-    else:
-        out(f"glibc keeps freed memory (mallopt): {'yes' if tuned else 'no'}")
-        for note in notes:
-            out(note)
-        for name, fig in figures.items():
-            if fig["warmup_s"] <= SLOW_WARMUP_S:
-                continue
-            if name == "compiled":
-                out(
-                    f"compiled kernel: compiled/loaded in {fig['warmup_s']:.1f} s (first run on this machine)"
-                )
-            else:
-                out(f"{name} backend: first run took {fig['warmup_s']:.1f} s (imports, geometry)")
-        report(result, out)
-    if args.profile:
-        profile(backends, base, sys.stderr if args.json else sys.stdout)
+        return 0
+    out(f"default scenario, {steps} steps; batch of {args.batch}, {batch_steps} steps; one core")
+    out(f"warm-up (cache load{' or compile' if warmup > 1 else ''}): {warmup:.2f} s")
+    for label, split, n in (
+        ("one scenario", one, steps),
+        (f"batch of {args.batch}", many, args.batch * steps),
+    ):
+        out(
+            f"{label}: {n / split['total']:,.0f} steps/s with metrics — of {split['total'] * 1e3:.1f} ms: "
+            f"compiled run {split['run'] * 1e3:.1f} ms (steps alone {split['steps'] * 1e3:.1f} ms, metrics "
+            f"{max(split['run'] - split['steps'], 0) * 1e3:.1f} ms), Python {split['python'] * 1e3:.1f} ms"
+        )
+    if "compile_s" in result:
+        out(f"first compile, empty cache: {result['compile_s']:.1f} s")
+    if "cli_simulate_s" in result:
+        out(f"warm `graspbridge simulate`: {result['cli_simulate_s']:.2f} s wall")
+    for name, v in targets.items():
+        out(f"target {name}: {v['value']:,.2f} vs {v['target']:,} — {'met' if v['met'] else 'MISSED'}")
     return 0
 
 

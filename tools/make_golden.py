@@ -47,7 +47,9 @@ def main() -> int:
             HERE / f"{sc.name}.npz", step=np.array(rows), **{k: np.stack(v) for k, v in kept.items()}
         )
         meta.write_text(json.dumps(metrics, indent=1) + "\n")
-        print(f"{sc.name}: {sc.steps} steps, passed {metrics['passed']}; moved: {', '.join(moved) or 'nothing'}")
+        print(
+            f"{sc.name}: {sc.steps} steps, passed {metrics['passed']}; moved: {', '.join(moved) or 'nothing'}"
+        )
     return 0
 
 

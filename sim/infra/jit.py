@@ -14,24 +14,13 @@ from __future__ import annotations
 import numba
 
 
-def jit(fn=None, *, inline: bool = False):
-    """``fn`` compiled by numba (cached where possible); plain Python under NUMBA_DISABLE_JIT=1.
-
-    ``inline=True`` (``@jit(inline=True)``) inlines the function into its callers at numba's IR level:
-    for the functions that take whole states (named tuples of arrays), so that passing them costs
-    nothing per call."""
-    if fn is None:
-        return lambda f: jit(f, inline=inline)
-    options = {"nogil": True, "error_model": "numpy", "inline": "always" if inline else "never"}
+def jit(fn):
+    """``fn`` compiled by numba (cached where possible); plain Python under NUMBA_DISABLE_JIT=1."""
+    options = {"nogil": True, "error_model": "numpy"}
     try:
         return numba.njit(cache=True, **options)(fn)
     except RuntimeError:  # "cannot cache function ...: no locator available"
         return numba.njit(**options)(fn)
-
-
-def compiled_anything(*functions) -> bool:
-    """True when one of ``functions`` has been compiled or loaded in this process."""
-    return any(getattr(f, "signatures", None) for f in functions)
 
 
 # Copies between small arrays. numba's slice assignment (``a[:] = b``) checks for overlap and may copy

@@ -19,7 +19,7 @@ from sim.state import State, initial_state
 from sim.step import step
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "golden"))
-from golden_cases import EVERY, HERE, cases  # noqa: E402
+from golden_cases import EVERY, HERE, cases
 
 CASES = cases()
 EXACT = {"phase", "collided", "inst", "ground_on"}
@@ -41,7 +41,9 @@ def test_every_kept_state_matches_the_golden_trajectory(sc):
                 if name in EXACT:
                     assert np.array_equal(got, want), where
                 else:
-                    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12, equal_nan=True, err_msg=where)
+                    np.testing.assert_allclose(
+                        got, want, rtol=1e-9, atol=1e-12, equal_nan=True, err_msg=where
+                    )
             row += 1
         if k < sc.steps:
             s = step(model, s)

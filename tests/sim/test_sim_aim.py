@@ -16,23 +16,19 @@ from sim.run import simulate
 from sim.scenario import load_scenario
 
 STEP = math.radians(1.0)  # aim_rate·dt at the defaults: the paper's 1° per step
-PALM = np.zeros((3, 1))
+PALM = np.zeros(3)
 
 
 def aim_until_done(target, start=(0.0, 0.0, 0.0), steps=400):
     """Run aim_step toward a fixed target; return (rotations (n, 3, 3), errors (n,) rad)."""
-    rot = euler_to_matrix(np.array(start)).reshape(3, 3, 1)
-    obj = np.array(target, dtype=float).reshape(3, 1)
-    rots, errors = [rot[:, :, 0]], [error_of(rot, obj)]
+    rot = euler_to_matrix(np.array(start))
+    obj = np.array(target, dtype=float)
+    rots, errors = [rot.copy()], [aim.aim_error(rot, PALM, obj)]
     for _ in range(steps):
-        rot, _ = aim.aim_step(rot, PALM, obj, np.array([STEP]))
-        rots.append(rot[:, :, 0])
-        errors.append(error_of(rot, obj))
+        aim.aim_step(rot, PALM, obj, STEP)  # in place
+        rots.append(rot.copy())
+        errors.append(aim.aim_error(rot, PALM, obj))
     return np.array(rots), np.array(errors)
-
-
-def error_of(rot, obj):
-    return float(aim.aim_error(rot.transpose(2, 0, 1), PALM.T, obj.T)[0])
 
 
 def test_pure_x_turns_about_x_only():
@@ -90,9 +86,26 @@ def test_nearly_antiparallel_is_stable(offset):
 
 
 def test_nothing_to_aim_at_leaves_the_palm_alone():
-    rot = np.eye(3).reshape(3, 3, 1)
-    new, changed = aim.aim_step(rot, PALM, PALM.copy(), np.array([STEP]))
-    assert_allclose(new, rot) and not changed[0]
+    rot = np.eye(3)
+    changed = aim.aim_step(rot, PALM, PALM.copy(), STEP)
+    assert_allclose(rot, np.eye(3), atol=0)
+    assert not changed
+    # and one that is there already is not turned either (nothing left to do: no chatter)
+    rot = euler_to_matrix(np.array([0.0, math.atan2(0.2, 0.3), 0.0]))
+    before = rot.copy()
+    assert not aim.aim_step(rot, PALM, np.array([0.2, 0.0, 0.3]), STEP)
+    assert_allclose(rot, before, atol=0)
+
+
+def test_aim_step_reports_a_turn_and_aim_errors_reads_a_batch():
+    rot = np.eye(3)
+    obj = np.array([0.15, -0.11, 0.26])
+    assert aim.aim_step(rot, PALM, obj, STEP)
+    err = math.acos(0.26 / np.linalg.norm(obj)) - STEP  # one step of the rate closer
+    assert aim.aim_error(rot, PALM, obj) == pytest.approx(err, abs=1e-12)
+    rots = np.stack([np.eye(3), rot])
+    errors = aim.aim_errors(rots, np.zeros((2, 3)), np.stack([obj, obj]))
+    assert_allclose(errors, [err + STEP, err], atol=1e-12)
 
 
 def test_object_straight_below_needs_no_roll():
@@ -102,14 +115,16 @@ def test_object_straight_below_needs_no_roll():
 
 
 def paper_until_done(target, steps=200):
-    euler = np.zeros((1, 3))
-    forward = np.array([[0.0], [0.0], [1.0]])
-    obj = np.array(target, dtype=float).reshape(3, 1)
-    history = [euler]
+    euler = np.zeros(3)
+    forward = np.array([0.0, 0.0, 1.0])
+    obj = np.array(target, dtype=float)
+    rot = np.empty((3, 3))
+    history = [euler.copy()]
     for _ in range(steps):
-        euler, rot = aim.paper_step(euler, forward, PALM, obj, np.array([STEP]))
-        history.append(euler)
-    return np.array(history)[:, 0], error_of(rot, obj)
+        aim.paper_step(euler, forward, PALM, obj, STEP, rot)  # euler and rot in place
+        assert_allclose(rot, euler_to_matrix(euler), atol=1e-15)
+        history.append(euler.copy())
+    return np.array(history), aim.aim_error(rot, PALM, obj)
 
 
 def test_paper_rotation_pure_x_and_pure_y_end_on_target():

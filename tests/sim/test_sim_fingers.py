@@ -4,10 +4,10 @@ import math
 
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 from sim import fingers
-from sim.kinematics import local_positions
+from sim.kinematics import CHAIN_ROWS, local_positions
 from sim.model import build_model
 from sim.names import FINGER_JOINTS, HAND_PARTICLES
 from sim.run import simulate
@@ -18,9 +18,16 @@ IDX = FINGER_JOINTS.index
 
 
 def only_index_proximal_moves():
-    done = np.ones((3, 1, 5), dtype=bool)
-    done[0, 0, 1] = False  # level 0 (proximal), finger 1 (index)
+    done = np.ones((3, 5), dtype=bool)
+    done[0, 1] = False  # level 0 (proximal), finger 1 (index)
     return done
+
+
+def close(model, q, done, obj_local):
+    """One closing step of scenario 0: (new 19 finger joints, hand particles in the palm frame (15, 3))."""
+    new_q, local = np.full(19, np.nan), np.full((15, 3), np.nan)
+    fingers.close_fingers(model.par[0], q, done, obj_local, new_q, local, np.empty((CHAIN_ROWS, 3)))
+    return new_q, local
 
 
 def test_contact_angle_found_inside_one_big_step():
@@ -30,21 +37,21 @@ def test_contact_angle_found_inside_one_big_step():
             "default", ["object.radius=0.005", "object.position=[0,0.005,0.3]", "hand.finger_rate=100"]
         )
     )  # Δ = 1 rad per step
-    base = model.base[0, 1]
+    base = model.knuckle[0, 1]
     rho = model.length[0, 1, 0] / 2  # proximal particle radius of turn
     r1 = model.slot_radius[0, 1, 0]
     phi_o = 1.2
     centre = base + rho * np.array([0.0, math.cos(phi_o), math.sin(phi_o)])
-    q = model.joint_rest.copy()
-    new_q, local = fingers.close_fingers(model, q, only_index_proximal_moves(), centre.reshape(3, 1))
+    q = model.joint_rest[0].copy()
+    new_q, local = close(model, q, only_index_proximal_moves(), centre)
     # |P(φ) − O| = 2ρ sin((φo − φ)/2) = r1 + r_o  ->  φ = φo − 2 asin((r1 + r_o) / 2ρ)
     expected = phi_o - 2 * math.asin((r1 + 0.005) / (2 * rho))
-    assert_allclose(new_q[0, IDX("index_proximal_x")], expected, atol=1e-9)
-    gap = np.linalg.norm(local[:, 0, P["index_proximal"]] - centre) - r1 - 0.005
+    assert_allclose(new_q[IDX("index_proximal_x")], expected, atol=1e-9)
+    gap = np.linalg.norm(local[P["index_proximal"]] - centre) - r1 - 0.005
     assert abs(gap) < 1e-9
-    assert_allclose(local.transpose(1, 2, 0), local_positions(model, new_q), atol=1e-15)
+    assert_allclose(local, local_positions(model, new_q[None])[0], atol=1e-15)
     others = [j for j in range(len(FINGER_JOINTS)) if j != IDX("index_proximal_x")]
-    assert_allclose(new_q[0, others], q[0, others])
+    assert_allclose(new_q[others], q[others])
 
 
 def test_a_sphere_the_step_would_jump_over_is_caught():
@@ -54,7 +61,7 @@ def test_a_sphere_the_step_would_jump_over_is_caught():
             "default", ["object.radius=0.003", "object.position=[0,0.003,0.3]", "hand.finger_rate=160"]
         )
     )  # Δ = 1.6 rad in one step
-    base, rho = model.base[0, 1], model.length[0, 1, 0] / 2
+    base, rho = model.knuckle[0, 1], model.length[0, 1, 0] / 2
     reach = model.slot_radius[0, 1, 0] + 0.003
     centre = base + rho * np.array([0.0, math.cos(0.8), math.sin(0.8)])
     q = model.joint_rest.copy()
@@ -63,9 +70,86 @@ def test_a_sphere_the_step_would_jump_over_is_caught():
     jumped[0, IDX("index_proximal_x")] = 1.6
     after = local_positions(model, jumped)[0, P["index_proximal"]]
     assert np.linalg.norm(start - centre) > reach and np.linalg.norm(after - centre) > reach  # jumped over
-    new_q, _ = fingers.close_fingers(model, q, only_index_proximal_moves(), centre.reshape(3, 1))
+    new_q, _ = close(model, q[0], only_index_proximal_moves(), centre)
     expected = 0.8 - 2 * math.asin(reach / (2 * rho))
-    assert_allclose(new_q[0, IDX("index_proximal_x")], expected, atol=1e-9)
+    assert_allclose(new_q[IDX("index_proximal_x")], expected, atol=1e-9)
+
+
+def test_a_joint_with_nothing_in_reach_turns_by_the_rate_up_to_its_limit():
+    model = build_model(load_scenario("default"))  # the ball far ahead of the open hand
+    p = model.par[0]
+    delta = p.finger_rate * p.dt
+    done = np.zeros((3, 5), dtype=bool)
+    far = np.array([0.0, 0.0, 5.0])
+    q = model.joint_rest[0].copy()
+    new_q, _ = close(model, q, done, far)
+    flex = [IDX(j) for j in FINGER_JOINTS if not j.endswith("_proximal_y")]
+    abd = [IDX(j) for j in FINGER_JOINTS if j.endswith("_proximal_y")]
+    assert_allclose(new_q[flex], q[flex] + delta, atol=1e-15)
+    assert_allclose(new_q[abd], q[abd])  # abduction holds
+    # one step short of its limit a joint stops on it, not past it
+    j = IDX("index_distal_x")
+    q[j] = p.joint_max[j] - 0.25 * delta
+    new_q, _ = close(model, q, done, far)
+    assert new_q[j] == p.joint_max[j]
+    # a done joint does not move
+    done[2, 1] = True
+    q = model.joint_rest[0].copy()
+    new_q, _ = close(model, q, done, far)
+    assert new_q[j] == q[j] and new_q[IDX("index_intermediate_x")] == q[IDX("index_intermediate_x")] + delta
+
+
+def test_done_levels_by_contact_of_the_subtree_or_the_limit():
+    model = build_model(load_scenario("default"))
+    p = model.par[0]
+    fq = model.joint_rest[0].copy()
+    col = np.zeros(16, dtype=bool)
+    done = np.zeros((3, 5), dtype=bool)
+    fingers.done_levels(p, col, fq, done)
+    # open hand, nothing touching: only the thumb's missing distal slot is done
+    expected = np.zeros((3, 5), dtype=bool)
+    expected[2, 0] = True
+    assert_array_equal(done, expected)
+    assert not fingers.all_done(done)
+    # the middle intermediate touches: its own joint and the proximal that carries it are done,
+    # the distal (further out, not touching) is not
+    col[P["middle_intermediate"]] = True
+    # the ring distal is at its limit: it alone is done
+    fq[IDX("ring_distal_x")] = p.joint_max[IDX("ring_distal_x")]
+    fingers.done_levels(p, col, fq, done)
+    expected[0, 2] = expected[1, 2] = True
+    expected[2, 3] = True
+    assert_array_equal(done, expected)
+    # everything touching: all done
+    fingers.done_levels(p, np.ones(16, dtype=bool), fq, done)
+    assert fingers.all_done(done)
+
+
+def test_opening_moves_every_joint_toward_rest_by_the_rate():
+    model = build_model(load_scenario("default"))
+    p = model.par[0]
+    delta = p.finger_rate * p.dt
+    rest = model.joint_rest[0]
+    fq = rest.copy()
+    fq[IDX("index_proximal_x")] = rest[IDX("index_proximal_x")] + 3 * delta
+    fq[IDX("thumb_intermediate_x")] = rest[IDX("thumb_intermediate_x")] + 0.5 * delta
+    new_q = np.full(19, np.nan)
+    assert fingers.open_fingers(p, fq, new_q)
+    assert new_q[IDX("index_proximal_x")] == pytest.approx(rest[IDX("index_proximal_x")] + 2 * delta)
+    assert new_q[IDX("thumb_intermediate_x")] == rest[IDX("thumb_intermediate_x")]  # lands on rest
+    assert not fingers.open_fingers(p, rest.copy(), new_q)  # at rest: nothing moves
+    assert_array_equal(new_q, rest)
+
+
+def test_joints_at_limit():
+    model = build_model([load_scenario("default")] * 2)
+    fq = model.joint_rest.copy()
+    j = IDX("pinky_distal_x")
+    fq[1, j] = model.joint_max[1, j]
+    at = fingers.joints_at_limit(model, fq)
+    names = [n for n in FINGER_JOINTS if not n.endswith("_proximal_y")]
+    assert at.shape == (2, len(names)) and not at[0].any()
+    assert at[1].tolist() == [n == "pinky_distal_x" for n in names]
 
 
 @pytest.mark.parametrize("radius", [0.01, 0.015, 0.02])
@@ -107,8 +191,9 @@ def test_closing_stops_each_chain_at_its_first_contact():
         assert np.all(q[:, IDX(f"{f}_proximal_y")] == 0.0)
     # every flexion joint is monotone while closing and stops where its subtree touched
     assert np.all(np.diff(q[:, IDX("middle_proximal_x")]) >= 0)
-    done = fingers.joints_done(r.model, r.final.collided, r.final.finger_q)
-    assert done.all()
+    done = np.zeros((3, 5), dtype=bool)
+    fingers.done_levels(r.model.par[0], r.final.collided[0], r.final.finger_q[0], done)
+    assert done.all() and fingers.all_done(done)
     assert closed[IDX("middle_distal_x")] < r.model.joint_max[0, IDX("middle_distal_x")]
 
 

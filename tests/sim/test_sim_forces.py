@@ -1,11 +1,10 @@
 """Force transfer (Algorithm 3 made Newton-correct), lift, carry, release and the ground."""
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from sim import forces
 from sim.model import build_model
 from sim.names import OBJECT_INDEX, PHASES
 from sim.run import simulate
@@ -55,7 +54,7 @@ def test_inst_equalises_the_velocities_on_the_first_coupled_step():
     vel = s.vel.copy()
     vel[0, 0] = [0.0, 0.1, 0.0]
     vel[0, OBJECT_INDEX] = [0.0, -0.05, 0.0]
-    s = replace(s, vel=vel, inst=np.array([True]))
+    s = s._replace(vel=vel, inst=np.array([True]))
     s2 = step(model, s)
     assert PHASES[s2.phase[0]] == "lift" and not s2.inst[0]
     assert_allclose(s2.vel[0, 0], s2.vel[0, OBJECT_INDEX], atol=1e-12)
@@ -140,3 +139,68 @@ def test_lift_without_a_grasp_leaves_the_object():
     assert PHASES[r.final.phase[0]] == "close"  # they never finish closing, so no lift
     m = r.metrics[0]
     assert m.close_time is None and not m.grasped and m.drift is None
+
+
+@pytest.fixture(scope="module")
+def unequal():
+    """A scenario record with unequal palm and object masses (m_h = 1.3 kg, m_o = 0.4 kg)."""
+    return build_model(load_scenario("default", ["hand.palm_mass=1.3", "object.mass=0.4"])).par[0]
+
+
+def transfer(p, f_arm, f_obj, vp, vo, first):
+    out = [np.full(3, np.nan) for _ in range(3)]  # f_palm, f_obj_total, stored
+    forces.transfer(p, np.array(f_arm), np.array(f_obj), np.array(vp), np.array(vo), first, *out)
+    return out
+
+
+def test_transfer_is_newtons_balance_for_unequal_masses(unequal):
+    """massAdjust N = (m_o·F_palm − m_h·F_obj)/(m_h + m_o), given to the object and −N to the palm."""
+    p = unequal
+    assert (p.palm_mass, p.object_mass, p.dt) == (1.3, 0.4, 0.01)
+    f_arm, f_obj = [0.5, 12.0, -0.3], [0.1, -3.92, 0.2]  # the arm; the object's weight 0.4·9.8 and a push
+    f_palm, f_obj_total, stored = transfer(p, f_arm, f_obj, [0.0, 0.1, 0.0], [0.0, 0.1, 0.0], False)
+    # N = (0.4·F_arm − 1.3·F_obj)/1.7, by hand: x (0.2 − 0.13), y (4.8 + 5.096), z (−0.12 − 0.26)
+    n = np.array([0.07, 9.896, -0.38]) / 1.7
+    assert_allclose(stored, n, rtol=1e-14)
+    assert_allclose(f_palm, np.array([0.78, 10.504, -0.13]) / 1.7, rtol=1e-14)  # F_arm − N
+    assert_allclose(f_obj_total, np.array([0.24, 3.232, -0.04]) / 1.7, rtol=1e-13)  # F_obj + N
+    # both accelerate at (F_arm + F_obj)/(m_h + m_o) = (0.6, 8.08, −0.1)/1.7
+    common = np.array([0.6, 8.08, -0.1]) / 1.7
+    assert_allclose(f_palm / 1.3, common, rtol=1e-13)
+    assert_allclose(f_obj_total / 0.4, common, rtol=1e-13)
+    # equal and opposite: the pair's total is the external forces alone
+    assert_allclose(f_palm + f_obj_total, np.add(f_arm, f_obj), rtol=1e-14)
+
+
+def test_transfer_first_coupled_step_equalises_the_velocities(unequal):
+    p = unequal
+    f_arm, f_obj = [0.5, 12.0, -0.3], [0.1, -3.92, 0.2]
+    vp, vo = np.array([0.0, 0.1, 0.02]), np.array([0.03, -0.05, 0.0])
+    f_palm, f_obj_total, stored = transfer(p, f_arm, f_obj, vp, vo, True)
+    # common velocity (1.3·vp + 0.4·vo)/1.7 = (0.012, 0.11, 0.026)/1.7, then one step of the common
+    # acceleration (0.6, 8.08, −0.1)/1.7 · 0.01
+    after = np.array([0.018, 0.1908, 0.025]) / 1.7
+    assert_allclose(vp + f_palm * 0.01 / 1.3, after, rtol=1e-12)
+    assert_allclose(vo + f_obj_total * 0.01 / 0.4, after, rtol=1e-12)
+    assert_allclose(stored, np.array([0.07, 9.896, -0.38]) / 1.7, rtol=1e-14)  # the transfer itself
+
+
+def test_arm_forces_by_hand(unequal):
+    p = unequal  # m_h = 1.3, m_o = 0.4, lift_force 12 N, carry_speed 0.2 m/s, dt 0.01 s
+    out = np.full(3, np.nan)
+    forces.stop_force(p, np.array([0.1, -0.2, 0.3]), out)
+    assert_allclose(out, [-13.0, 26.0, -39.0])  # −m_h·v/dt
+    forces.lift_force(p, out)
+    assert_allclose(out, [0.0, 12.0, 0.0], atol=0)
+    palm, rest = np.array([0.0, 0.3, 0.1]), np.zeros(3)
+    near, far = palm + np.array([0.0, 0.0, 0.005]), palm + np.array([0.0, 0.0, 0.05])
+    weight = np.array([0.0, -3.92, 0.0])
+    # 5 mm short of the target: desired speed min(0.2, 0.005/0.1) = 0.05 m/s
+    forces.carry_force(p, near, palm, rest, False, weight, out)
+    assert_allclose(out, [0.0, 0.0, 1.3 * 0.05 / 0.01])
+    # held: the pair's mass and the object's weight carried
+    forces.carry_force(p, near, palm, rest, True, weight, out)
+    assert_allclose(out, [0.0, 3.92, 1.7 * 0.05 / 0.01])
+    # 5 cm short: 1.3·0.2/0.01 = 26 N asked, capped at the lift force
+    forces.carry_force(p, far, palm, rest, False, weight, out)
+    assert_allclose(out, [0.0, 0.0, 12.0])

@@ -10,14 +10,19 @@ from numpy.testing import assert_allclose
 from sim.geometry import load_geometry
 from sim.infra.errors import ConfigError
 from sim.kinematics import (
+    CHAIN_ROWS,
     FINGER_Q0,
+    euler_into,
+    euler_of,
     euler_to_matrix,
+    finger_local,
     forward_kinematics,
     forward_kinematics_q,
     local_positions,
     matrix_to_euler,
+    to_world,
 )
-from sim.model import PARTICLE_TYPES, build_model
+from sim.model import PARTICLE_TYPES, PTYPE, build_model
 from sim.names import FINGER_JOINTS, HAND_PARTICLES, JOINT_INDEX, JOINTS, PARTICLES
 from sim.scenario import load_scenario
 
@@ -127,18 +132,25 @@ def test_world_positions_apply_palm_rotation_then_translation(model):
     assert_allclose(same[0], world)
 
 
-def test_model_arrays_and_units(model):
+def test_model_arrays_and_units(model, geom):
     assert model.mass.shape == model.radius.shape == (1, len(PARTICLES))
     assert model.mass[0, 0] == 1.0  # hand.palm_mass
     assert (model.mass[0, 1:15] == 1.0).all()  # the paper's phalanx mass
     assert model.mass[0, 15] == 0.5 and model.radius[0, 15] == 0.04
     assert model.radius[0, 0] == 0.04
     assert 0.007 <= model.radius[0, 1:15].min() and model.radius[0, 1:15].max() <= 0.012
-    types = [PARTICLE_TYPES[t] for t in model.ptype]
+    types = [PARTICLE_TYPES[t] for t in PTYPE]
     assert types[0] == "palm" and types[15] == "object"
     assert types[P["thumb_intermediate"]] == "intermediate" and types[P["pinky_distal"]] == "distal"
-    assert_allclose(model.gravity[0], [0, -9.8, 0])
-    assert_allclose(model.start_forward[0], [0, 0, 1])
+    assert model.gravity_y[0] == -9.8  # on the object only, along −y
+    assert build_model(load_scenario("default", ["gravity=false"])).gravity_y[0] == 0.0
+    # the hand's forward vector at t = 0 (the paper rotation's reference): palm +z
+    assert_allclose(euler_to_matrix(model.start_euler[0])[:, 2], [0, 0, 1])
+    # one record per scenario, read the same by field or by record
+    p = model.par[0]
+    assert p.dt == model.dt[0] == 0.01 and p.object_mass == 0.5 and p.palm_mass == 1.0
+    assert_allclose(p.reach, model.radius[0, :15] + 0.04)
+    assert_allclose(p.knuckle, geom.base) and (p.slot_radius[0, 2], p.length[0, 2]) == (0.0, 0.0)
 
 
 def test_object_overlapping_the_hand_is_a_config_error(tmp_path):
@@ -185,3 +197,89 @@ def test_missing_geometry_file_names_the_scenario_key():
     with pytest.raises(ConfigError) as err:
         build_model(load_scenario("default", ["hand.geometry=no_such_hand"]))
     assert err.value.key == "hand.geometry" and err.value.where == "--set"
+
+
+def rodrigues(axis, angle):
+    """The rotation by ``angle`` about the unit ``axis``: cos·I + sin·[k]× + (1 − cos)·k kᵀ."""
+    k = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    cross = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return math.cos(angle) * np.eye(3) + math.sin(angle) * cross + (1 - math.cos(angle)) * np.outer(k, k)
+
+
+def elementary(axis, a):
+    c, s = math.cos(a), math.sin(a)
+    return {
+        "x": np.array([[1, 0, 0], [0, c, -s], [0, s, c]]),
+        "y": np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]),
+        "z": np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]),
+    }[axis]
+
+
+@pytest.mark.parametrize("angles", [(0.3, -0.7, 1.1), (-1.2, 2.5, -0.4), (math.pi / 2, 0.2, 0.0)])
+def test_euler_into_is_ry_rx_rz(angles):
+    rx, ry, rz = angles
+    r = np.full((3, 3), np.nan)
+    euler_into(rx, ry, rz, r)
+    assert_allclose(r, elementary("y", ry) @ elementary("x", rx) @ elementary("z", rz), atol=1e-15)
+    out = np.full(3, np.nan)
+    euler_of(r, out)
+    r2 = np.full((3, 3), np.nan)
+    euler_into(*out, r2)
+    assert_allclose(r2, r, atol=1e-12)  # euler_of inverts it (in gimbal lock: another triple, same R)
+
+
+@pytest.fixture(scope="module")
+def tilted():
+    """The default scenario's record with the index finger's base frame tilted in every axis, so the
+    frame's x, y, z are none of the palm's axes."""
+    par = build_model(load_scenario("default")).par.copy()
+    par.base_rotation[0, 1] = rodrigues([1.0, -2.0, 0.5], 0.9)
+    return par[0]
+
+
+def index_local(p, **joints):
+    local = np.full((15, 3), np.nan)
+    finger_local(p, finger_q(**joints)[0], local, np.empty((CHAIN_ROWS, 3)))
+    return local
+
+
+def test_flexion_turns_the_finger_onto_its_frames_closing_axis(tilted):
+    p = tilted
+    frame = rodrigues([1.0, -2.0, 0.5], 0.9)
+    y, z = frame[:, 1], frame[:, 2]  # open direction, closing direction
+    k = p.knuckle[1]
+    (l1, l2, _), (e1, e2, e3) = p.length[1], p.ell[1]
+    rest = index_local(p)
+    assert_allclose(rest[P["index_proximal"]], k + e1 * y, atol=1e-15)
+    assert_allclose(rest[P["index_distal"]], k + (l1 + l2 + e3) * y, atol=1e-15)
+    # +90° at the proximal joint: the whole finger lies along the frame's z, straight out from the knuckle
+    bent = index_local(p, index_proximal_x=math.pi / 2)
+    assert_allclose(bent[P["index_proximal"]], k + e1 * z, atol=1e-15)
+    assert_allclose(bent[P["index_intermediate"]], k + (l1 + e2) * z, atol=1e-15)
+    assert_allclose(bent[P["index_distal"]], k + (l1 + l2 + e3) * z, atol=1e-15)
+    # the other fingers are not moved by it
+    assert_allclose(
+        np.delete(bent, [P["index_proximal"], P["index_intermediate"], P["index_distal"]], 0),
+        np.delete(rest, [P["index_proximal"], P["index_intermediate"], P["index_distal"]], 0),
+    )
+
+
+def test_abduction_turns_the_finger_about_its_frames_z(tilted):
+    p = tilted
+    frame = rodrigues([1.0, -2.0, 0.5], 0.9)
+    x, y, z = frame.T
+    k, e1 = p.knuckle[1], p.ell[1, 0]
+    turn = rodrigues(z, 0.4)  # right-handed about the frame's z
+    spread = index_local(p, index_proximal_y=0.4)
+    assert_allclose(spread[P["index_proximal"]], k + e1 * (turn @ y), atol=1e-15)
+    # the open direction turns toward −x for a positive angle (Rz: y -> cos·y − sin·x)
+    assert_allclose(turn @ y, math.cos(0.4) * y - math.sin(0.4) * x, atol=1e-15)
+    # abducted, then flexed: about the abducted lateral axis, toward the same closing axis z
+    both = index_local(p, index_proximal_y=0.4, index_proximal_x=0.7)
+    expected = k + e1 * (math.cos(0.7) * (turn @ y) + math.sin(0.7) * z)
+    assert_allclose(both[P["index_proximal"]], expected, atol=1e-15)
+    # and in the world: palm + R·local
+    r = elementary("y", 0.5) @ elementary("x", -0.3)
+    world = np.full((16, 3), np.nan)
+    to_world(np.array([0.1, 0.2, 0.3]), r, both, world)
+    assert_allclose(world[P["index_proximal"]], [0.1, 0.2, 0.3] + r @ expected, atol=1e-15)
