@@ -130,9 +130,11 @@ def start_scenario(p, s, b, chain):
         s.pos[b, OBJECT_INDEX, d] = p.object_start[d]
         s.q[b, d] = p.start_pos[d]
         s.arm_target[b, d] = np.nan
-    s.q[b, 3:FINGER_Q0] = p.start_euler
-    s.q[b, FINGER_Q0:] = p.joint_rest
-    s.vel[b], s.force[b], s.stored_force[b] = 0.0, 0.0, 0.0
+    copy1(s.q[b, 3:FINGER_Q0], p.start_euler)
+    copy1(s.q[b, FINGER_Q0:], p.joint_rest)
+    for i in range(N_PARTICLES):
+        for d in range(3):
+            s.vel[b, i, d], s.force[b, i, d], s.stored_force[b, i, d] = 0.0, 0.0, 0.0
     contacts(p, s.pos[b], s.gap[b], s.collided[b])
 
 

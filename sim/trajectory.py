@@ -12,7 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .infra.csvlog import CsvLogWriter
+from .infra.csvlog import CsvLogWriter, sidecar_path
+from .infra.paths import check_output
 from .names import JOINTS, PARTICLES, PHASES
 from .scenario import Scenario
 
@@ -62,18 +63,26 @@ def trajectory_rows(rows: Any, b: int = 0) -> Iterator[list[Any]]:
 class TrajectoryLog:
     """``on_chunk`` hook for ``sim.run.simulate`` that writes scenario ``b`` of every step.
 
-    The file and its sidecar are created with the first rows (the sidecar needs the built model).
+    The path is checked here, before anything runs (``sim.infra.paths.check_output``: never an input of
+    the run, ``inputs``, nor without ``force`` an existing file); the file and its sidecar are created
+    with the first rows (the sidecar needs the built model).
     """
 
-    def __init__(self, path: str | Path, scenario: Scenario, b: int = 0):
+    def __init__(self, path: str | Path, scenario: Scenario, b: int = 0, *, force: bool = False, inputs=()):
         self.path = Path(path)
         self.scenario = scenario
         self.b = b
+        self.force, self.inputs = force, list(inputs)
+        check_output(self.path, what="trajectory log", force=force, inputs=self.inputs,
+                     companions=[sidecar_path(self.path)])  # fmt: skip
         self.writer: CsvLogWriter | None = None
 
     def __call__(self, model: Any, rows: Any) -> None:
         if self.writer is None:
-            self.writer = CsvLogWriter(self.path, COLUMNS, trajectory_meta(self.scenario, model, self.b))
+            meta = trajectory_meta(self.scenario, model, self.b)
+            self.writer = CsvLogWriter(
+                self.path, COLUMNS, meta, force=self.force, inputs=self.inputs, what="trajectory log"
+            )
         for row in trajectory_rows(rows, self.b):
             self.writer.write(row)
 

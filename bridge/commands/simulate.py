@@ -20,6 +20,7 @@ def configure(p: argparse.ArgumentParser) -> None:
         default=None,
         help="write the trajectory, one row per step, and FILE.meta.json",
     )
+    p.add_argument("--force", action="store_true", help="overwrite an existing --log file")
     p.add_argument("--json", action="store_true", help="print the evaluation as JSON on stdout")
 
 
@@ -30,7 +31,8 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario, args.overrides)
     _shared.prepare_simulation()
-    log = TrajectoryLog(args.log, scenario) if args.log else None
+    inputs = _shared.scenario_inputs(args, scenario)
+    log = TrajectoryLog(args.log, scenario, force=args.force, inputs=inputs) if args.log else None
     try:
         result = simulate([scenario], on_chunk=log)
     finally:

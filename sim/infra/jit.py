@@ -13,10 +13,17 @@ from __future__ import annotations
 
 import numba
 
+# The compiled physics never allocates (its arrays come from Python), so it runs without numba's
+# reference counting: with it, the atomic count updates on every array a function touches were half
+# of a run's time (measured with perf), as the step passes whole states between its stages. The
+# option is numba's own but private (``_nrt``); a compiled function that allocated would fail to
+# compile ("NRT required but not enabled"), which the test suite would show at once.
+_NO_NRT = {"_nrt": False}
+
 
 def jit(fn):
     """``fn`` compiled by numba (cached where possible); plain Python under NUMBA_DISABLE_JIT=1."""
-    options = {"nogil": True, "error_model": "numpy"}
+    options = {"nogil": True, "error_model": "numpy", **_NO_NRT}
     try:
         return numba.njit(cache=True, **options)(fn)
     except RuntimeError:  # "cannot cache function ...: no locator available"
