@@ -1,0 +1,56 @@
+"""The one decorator the simulation's compiled functions use.
+
+Every physics function of ``sim`` is written once, as scalar code over one scenario, and compiled by
+numba (``nopython``, ``cache=True``: compiled once per machine into ``__pycache__``, then loaded).
+``NUMBA_DISABLE_JIT=1`` runs the very same functions as plain Python, for a debugger or a print.
+
+Where numba finds no writable cache location (a read-only install without a home directory) it
+refuses caching when the function is decorated; the function then compiles in every process instead
+of failing to import (``NUMBA_CACHE_DIR`` moves the cache).
+"""
+
+from __future__ import annotations
+
+import numba
+
+# The compiled physics never allocates (its arrays come from Python), so it runs without numba's
+# reference counting: with it, the atomic count updates on every array a function touches were half
+# of a run's time (measured with perf), as the step passes whole states between its stages. The
+# option is numba's own but private (``_nrt``); a compiled function that allocated would fail to
+# compile ("NRT required but not enabled"), which the test suite would show at once.
+_NO_NRT = {"_nrt": False}
+
+
+def jit(fn):
+    """``fn`` compiled by numba (cached where possible); plain Python under NUMBA_DISABLE_JIT=1."""
+    options = {"nogil": True, "error_model": "numpy", **_NO_NRT}
+    try:
+        return numba.njit(cache=True, **options)(fn)
+    except RuntimeError:  # "cannot cache function ...: no locator available"
+        return numba.njit(**options)(fn)
+
+
+# Copies between small arrays. numba's slice assignment (``a[:] = b``) checks for overlap and may copy
+# through a temporary, which costs more than the copy itself at these sizes; these are plain loops.
+
+
+@jit
+def copy1(dst, src):
+    """``dst[:] = src`` for 1-D arrays of the same length."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
+
+
+@jit
+def copy2(dst, src):
+    """``dst[:, :] = src`` for 2-D arrays of the same shape."""
+    for i in range(dst.shape[0]):
+        for j in range(dst.shape[1]):
+            dst[i, j] = src[i, j]
+
+
+@jit
+def fill1(dst, value):
+    """``dst[:] = value`` for a 1-D array."""
+    for i in range(dst.shape[0]):
+        dst[i] = value
