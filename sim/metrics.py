@@ -231,14 +231,14 @@ def finger_contacts(col, out):
                 out[f] = True
 
 
-@jit
+@jit(inline=True)
 def _snapshot(s, b, rel, y):
     for d in range(3):
         rel[d] = s.pos[b, OBJECT_INDEX, d] - s.pos[b, 0, d]
     y[0], y[1] = s.pos[b, 0, 1], s.pos[b, OBJECT_INDEX, 1]
 
 
-@jit
+@jit(inline=True)
 def _palm_contact(a, p, s, b):
     a.aim_error_deg = math.degrees(aim.aim_error(s.rot[b], s.pos[b, 0], s.pos[b, OBJECT_INDEX]))
     a.contact_time = s.t[b]
@@ -246,7 +246,7 @@ def _palm_contact(a, p, s, b):
     a.want_speed = True
 
 
-@jit
+@jit(inline=True)
 def _depth(a, p, s, b):
     depth = -s.gap[b, 0]
     for i in range(s.gap.shape[1]):
@@ -275,7 +275,7 @@ def start(a, p, s, b):
         _palm_contact(a, p, s, b)
 
 
-@jit
+@jit(inline=True)
 def _left_physics(p, s, b):
     for i in (0, OBJECT_INDEX):
         for d in range(3):
@@ -285,7 +285,7 @@ def _left_physics(p, s, b):
     return False
 
 
-@jit
+@jit(inline=True)
 def update(a, p, prev, s, b, k):
     """Fold step ``k`` (state ``prev`` -> ``s``) of scenario ``b`` into its accumulator ``a``. Returns
     False when the run has left physics (``a.diverged_at`` = k): the scenario must stop."""
@@ -352,35 +352,40 @@ def finish(model, acc: np.ndarray, state) -> list[Metrics]:
     clear = acc.hold_y[:, 1] - model.object_radius > 0.0
     lifted = (rise[:, 1] >= 0.5 * model.lift_height) & clear
     grasped = _thumb_and_two(acc.close_fingers.astype(bool)) & _thumb_and_two(acc.hold_fingers.astype(bool))
+    col = {name: acc[name].tolist() for name in ACC_DTYPE.names}  # Python values, read once
+    names, dt, phase = model.names, model.dt, state.phase.tolist()
+    drift, rise_o, rise_p = drift.tolist(), rise[:, 1].tolist(), rise[:, 0].tolist()
+    lifted, grasped = lifted.tolist(), grasped.tolist()
     out = []
     for b in range(model.batch):
-        a = acc[b]
-        closed = not math.isnan(a.close_time)
+        closed = not math.isnan(col["close_time"][b])
         diverged = None
-        if a.diverged_at >= 0:
-            diverged = (
-                f"diverged at step {int(a.diverged_at)} (t = {a.diverged_at * model.dt[b]:.3f} s): "
-                + _divergence_cause(model, b)
-            )
+        if col["diverged_at"][b] >= 0:
+            k = col["diverged_at"][b]
+            diverged = f"diverged at step {k} (t = {k * dt[b]:.3f} s): " + _divergence_cause(model, b)
         out.append(
             Metrics(
-                scenario=model.names[b],
-                aim_error_deg=_opt(a.aim_error_deg),
-                palm_speed_after_contact=_opt(a.speed_after),
-                max_penetration=float(a.max_penetration) + 0.0,
-                fingers_in_contact=tuple(f for f, c in zip(FINGERS, a.close_fingers, strict=True) if c),
-                joints_at_limit=tuple(j for j, c in zip(FLEXION_JOINTS, a.close_limits, strict=True) if c),
-                pass_through=bool(a.pass_through),
+                scenario=names[b],
+                aim_error_deg=_opt(col["aim_error_deg"][b]),
+                palm_speed_after_contact=_opt(col["speed_after"][b]),
+                max_penetration=col["max_penetration"][b] + 0.0,
+                fingers_in_contact=tuple(
+                    f for f, c in zip(FINGERS, col["close_fingers"][b], strict=True) if c
+                ),
+                joints_at_limit=tuple(
+                    j for j, c in zip(FLEXION_JOINTS, col["close_limits"][b], strict=True) if c
+                ),
+                pass_through=col["pass_through"][b],
                 drift=_opt(drift[b]) if closed else None,
-                object_rise=_opt(rise[b, 1]) if closed else None,
-                palm_rise=_opt(rise[b, 0]) if closed else None,
-                lifted=bool(lifted[b]) and closed,
-                grasped=bool(grasped[b]) and closed,
-                contact_time=_opt(a.contact_time),
-                close_time=_opt(a.close_time),
-                release_time=_opt(a.release_time),
-                final_phase=PHASES[int(state.phase[b])],
-                left_workspace=bool(a.max_excursion > WORKSPACE_M),
+                object_rise=_opt(rise_o[b]) if closed else None,
+                palm_rise=_opt(rise_p[b]) if closed else None,
+                lifted=lifted[b] and closed,
+                grasped=grasped[b] and closed,
+                contact_time=_opt(col["contact_time"][b]),
+                close_time=_opt(col["close_time"][b]),
+                release_time=_opt(col["release_time"][b]),
+                final_phase=PHASES[phase[b]],
+                left_workspace=col["max_excursion"][b] > WORKSPACE_M,
                 diverged=diverged,
             )
         )

@@ -173,13 +173,14 @@ def build_model(scenarios: Scenario | Sequence[Scenario]) -> Model:
     if not scenarios:
         raise ValueError("build_model needs at least one scenario")
     by_name: dict[str, HandGeometry] = {}
-    par = np.recarray(len(scenarios), dtype=PARAM_DTYPE)
-    for b, sc in enumerate(scenarios):
+    geoms = []
+    for sc in scenarios:
         if sc.hand.geometry not in by_name:
             by_name[sc.hand.geometry] = _load_geometry_for(sc)
-        g = by_name[sc.hand.geometry]
-        for p in PARAMS:
-            par[p.name][b] = p.value(sc, g)
+        geoms.append(by_name[sc.hand.geometry])
+    par = np.recarray(len(scenarios), dtype=PARAM_DTYPE)
+    for p in PARAMS:  # a column at a time (a big batch builds in milliseconds)
+        par[p.name] = np.array([p.value(sc, g) for sc, g in zip(scenarios, geoms, strict=True)])
     model = Model(scenarios, par)
     _check_start_overlap(model)
     return model

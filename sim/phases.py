@@ -20,7 +20,7 @@ from .kinematics import FINGER_Q0
 from .state import APPROACH, CARRY, CLOSE, LIFT, RELEASE
 
 
-@jit
+@jit(inline=True)
 def advance(p, s, n, b, palm, done):
     """The phase of scenario ``b`` for this step, and whether its fingers close in it. Writes the new
     state's ``lift_start`` and ``arm_target``; ``palm``: its position; ``done`` (3, 5): the finger

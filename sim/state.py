@@ -103,7 +103,7 @@ def as_state(state: State) -> State:
     )
 
 
-@jit
+@jit(inline=True)
 def copy_scenario(s, n, b):
     """Scenario ``b`` of state ``s`` into state ``n`` (a scenario that has run its duration stops)."""
     n.t[b], n.phase[b], n.inst[b], n.ground_on[b], n.lift_start[b] = (

@@ -65,7 +65,7 @@ def new_scratch() -> Scratch:
     )
 
 
-@jit
+@jit(inline=True)
 def scenario_step(p, s, n, b, w):
     """Advance scenario ``b`` (record ``p``) by its dt: state ``s`` -> state ``n`` (the paper's
     Algorithm 1); ``w``: a Scratch."""
@@ -93,7 +93,7 @@ def scenario_step(p, s, n, b, w):
     copy1(n.q[b, FINGER_Q0:], w.finger_q)
 
 
-@jit
+@jit(inline=True)
 def _forces(p, s, n, b, ph, w):
     """Pass 1: the arm's force for the phase, the object's external force, then either the force
     transfer (held in lift/carry) or the contact cancellation. Returns whether the pair is coupled."""
@@ -120,7 +120,7 @@ def _forces(p, s, n, b, ph, w):
     return coupled
 
 
-@jit
+@jit(inline=True)
 def _kinematic_motion(p, s, n, b, ph, closing, w):
     """The palm's turn (approach) and the finger joints (close, release), at the new positions, into
     ``n.rot``, ``n.local``, ``w.euler`` and ``w.finger_q``. Returns whether the chain must be placed
@@ -160,7 +160,7 @@ def _kinematic_motion(p, s, n, b, ph, closing, w):
     return moved
 
 
-@jit
+@jit(inline=True)
 def _place(p, s, n, b, moved, w):
     """Algorithm 2 (or the hand's translation with the palm), then every particle's velocity, force and
     transferred force."""
