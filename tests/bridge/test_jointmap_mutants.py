@@ -161,7 +161,9 @@ def test_servo_angles_take_a_batch_of_poses():
 @pytest.mark.parametrize("bad", [math.nan, math.inf])
 def test_to_ticks_refuses_non_finite_targets_pointing_at_limit(bad):
     jm = JointMap(_two())
-    with pytest.raises(ValueError, match=r"use limit\(\) for targets"):
+    with pytest.raises(
+        ValueError, match=r"^to_ticks needs q of shape \(25,\) .*; use limit\(\) for targets$"
+    ):
         jm.to_ticks(_q(bad))
 
 
@@ -283,6 +285,14 @@ def test_start_ramp_tolerance_per_servo_and_as_one_number():
 
 def test_start_ramp_reports_every_servo_that_cannot_start_at_once():
     jm = JointMap(_two())
+    with pytest.raises(SafetyError) as err:  # a problem on the first servo does not hide the second's
+        jm.start_ramp({4: 2048.5}, {4: 2048, 5: 2048}, 0.01)
+    assert "servo 4 " in str(err.value) and "servo 5 (middle_proximal_x): no present position" in str(
+        err.value
+    )
+    with pytest.raises(SafetyError) as err:
+        jm.start_ramp({4: 2048, 5: 2048}, {4: 4000, 5: 4000}, 0.01)
+    assert str(err.value).count("is outside its tick limits") == 2
     with pytest.raises(SafetyError) as err:
         jm.start_ramp({5: 2048.5}, {4: 2048, 5: 2048}, 0.01)
     msg = str(err.value)
@@ -313,3 +323,19 @@ def test_start_ramp_refuses_a_present_position_that_is_not_a_tick(present):
 def test_start_ramp_takes_a_whole_number_present_position(present):
     jm = JointMap(_two())
     assert jm.start_ramp({4: present, 5: 2048}, {4: 2048, 5: 2048}, 0.01) == [{4: 2048, 5: 2048}]
+
+
+def test_index_maps_servo_ids_to_rows_and_messages_list_every_servo_and_joint():
+    from bridge.handfile import load_hand
+
+    jm = JointMap(_two())
+    assert jm.index == {4: 0, 5: 1}
+    with pytest.raises(ValueError, match=r"^no previous goal for servo\(s\) 4, 5$"):
+        jm.limit(_q(0.0), {}, 0.01)
+    pair = JointMap(load_hand("differential8"))
+    q = np.zeros(len(JOINTS))
+    q[JOINT_INDEX["index_proximal_x"]] = q[JOINT_INDEX["index_proximal_y"]] = math.nan
+    with pytest.raises(
+        SafetyError, match="non-finite target for index_proximal_x, index_proximal_y and no goal"
+    ):
+        pair.clamp(q)
