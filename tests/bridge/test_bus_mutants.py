@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from bridge.buses.base import BusStats, Reading, fresh_values
+from bridge.buses.base import BusStats, Reading, StatusDecode, fresh_values
 from bridge.buses.mock import ManualClock, MockBus
 from bridge.buses.registry import create_bus
 from bridge.errors import BusError, BusTimeoutError, SafetyError, ServoFaultError
@@ -263,3 +263,94 @@ def test_construction_keeps_the_budget_and_timeout_and_names_bad_servos():
     with pytest.raises(BusError) as err:
         create_bus("dynamixel2", "loop://", 1_000_000, {3: "ax-12a"})
     assert err.value.servo_id == 3 and "speaks dynamixel1" in str(err.value)
+
+
+class _RefusingBus(MockBus):
+    """A mock whose servo 2 answers every instruction with an instruction error in its status."""
+
+    def _status_byte(self, s):
+        return 0x40 if s is self.mock_servos.get(2) else super()._status_byte(s)
+
+    def _decode_status(self, model, error_byte):
+        if error_byte == 0x40:
+            return StatusDecode(errors=("data limit",))
+        return super()._decode_status(model, error_byte)
+
+
+def test_a_servo_that_refuses_a_read_or_a_write_is_named_with_its_error():
+    bus = _RefusingBus("mock", 1_000_000, dict.fromkeys((1, 2), "ax-12a"), clock=ManualClock()).open()
+    r = bus.read_positions()
+    assert r[1].ok
+    assert (r[2].ok, r[2].value, r[2].error) == (False, None, "servo refused the read: data limit")
+    with pytest.raises(BusError) as err:
+        bus.write_register(2, "torque_enable", 1)
+    assert err.value.servo_id == 2 and str(err.value) == "servo 2 refused torque_enable=1: data limit"
+    bus.write_register(1, "torque_enable", 1)  # servo 1 is fine
+
+
+def test_an_open_that_fails_with_a_bug_is_not_taken_for_a_port_error():
+    class Broken(MockBus):
+        def _open(self):
+            raise ValueError("a bug, not a port")
+
+    bus = Broken("mock", 1_000_000, {1: XL})
+    with pytest.raises(ValueError, match="a bug, not a port"):
+        bus.open()
+    assert not bus.is_open
+
+
+def test_scan_lists_a_servo_of_an_unknown_model_with_no_name():
+    odd = dataclasses.replace(get_model(XL), name="odd", model_number=9999)
+    bus = MockBus("mock", 1_000_000, {1: odd}, clock=ManualClock()).open()
+    assert bus.scan([1]) == [(1, 9999, None)]
+
+
+def test_a_vanished_port_error_names_the_port():
+    bus = _bus()
+    bus.vanish()
+    with pytest.raises(BusError) as err:
+        bus.read_positions()
+    assert err.value.port == "mock"
+
+
+def test_after_a_settled_write_the_next_transaction_does_not_settle_again():
+    bus = _CountingBus("mock", 1_000_000, dict.fromkeys((1, 2), XL), clock=ManualClock(), retries=1).open()
+    bus.silence(2)
+    with pytest.raises(BusTimeoutError):
+        bus.set_torque([2], True)
+    bus.set_torque([1], True)  # settles first
+    bus.set_torque([1], False)  # a clean transaction before it: no settle
+    assert bus.settles == 1
+
+
+def test_a_read_that_failed_without_retries_still_settles_the_next_transaction():
+    bus = _CountingBus("mock", 1_000_000, dict.fromkeys((1, 2), XL), clock=ManualClock(), retries=0).open()
+    bus.fail_reads(1, 1)
+    assert not bus.read_positions()[1].ok
+    bus.read_positions()
+    assert bus.settles == 1
+
+
+def test_set_torque_names_every_servo_that_did_not_acknowledge():
+    bus = _bus(n=3)
+    bus.silence(1)
+    bus.silence(3)
+    with pytest.raises(BusTimeoutError) as err:
+        bus.set_torque([1, 2, 3], True)
+    assert str(err.value) == (
+        "torque on not acknowledged by servo(s) 1 (no reply (timeout)), 3 (no reply (timeout))"
+    )
+
+
+def test_torque_off_all_says_which_servos_did_not_acknowledge_and_when_the_port_is_gone():
+    bus = _bus()
+    bus.silence(2)
+    failures = bus.torque_off_all()
+    assert [(type(f), f.servo_id, str(f)) for f in failures] == [
+        (BusTimeoutError, 2, "servo 2: torque off not acknowledged (no reply (timeout))")
+    ]
+    bus.vanish()
+    failures = bus.torque_off_all()
+    assert [f.servo_id for f in failures] == [1, 2]
+    assert all(type(f).__name__ == "PortError" for f in failures)
+    assert str(failures[0]).startswith("servo 1: torque not turned off: ")
