@@ -231,10 +231,15 @@ def _mutmut() -> str:
 
 
 def _foreground_signals() -> None:
-    """In mutmut's process: SIGINT and SIGTERM as in a foreground shell, so the guard's signal tests
-    mean the same when this tool runs as a background job (which inherits SIGINT ignored)."""
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    """In mutmut's process: signals as in a foreground shell (none ignored), so the guard's signal
+    tests mean the same when this tool runs as a background job or under nohup (which ignore SIGINT
+    or SIGHUP, and the guard leaves an ignored signal alone)."""
+    for sig in signal.valid_signals():
+        try:
+            if signal.getsignal(sig) == signal.SIG_IGN:
+                signal.signal(sig, signal.SIG_DFL)
+        except (OSError, ValueError):  # SIGKILL, SIGSTOP and the like
+            pass
 
 
 def _scratch(module: str) -> Path:
