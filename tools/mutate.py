@@ -112,7 +112,16 @@ def _equivalents() -> dict[tuple[str, str], str]:
     return out
 
 
-KILLED = {"killed", "timeout", "segfault", "caught by type check"}
+# A test run that a mutant interrupted (exit 2: an unhandled Ctrl-C reached pytest) or that died of a
+# signal the mutant left unhandled ("suspicious": no exit code) was broken by the mutant: killed.
+KILLED = {
+    "killed",
+    "timeout",
+    "segfault",
+    "caught by type check",
+    "check was interrupted by user",
+    "suspicious",
+}
 
 
 def _copy_tree(dest: Path, *, worktree: bool) -> None:
