@@ -14,17 +14,19 @@ The hand is weightless (the arm holds it); what moves the palm is the arm's forc
   the lift ended: hover): desired speed ``min(carry_speed, distance / 0.1 s)``; when the object is held
   the controller moves the pair and supports the object's weight; ``|F| ≤ hand.lift_force``.
 
-The object feels gravity and the paper's ground spring (k = 1000 N/m, damping c = 20 N·s/m) while
-it is below y = r, ``F_y = k·(r − y') − c·v_y'``, evaluated at the end of the step (y' after this step's
-move, v_y' the velocity the step gives it): for this one stiff force the update is backward Euler in
-the object's own height, ``F_y = (k·(r − y') − c·(v_y + g·dt)) / (1 + c·dt/m)`` (while held, m and
-the other forces are those of the hand–object pair, so its equilibrium is k·depth = weight − lift).
-Plain forward Euler has ω·dt ≈ 1 for a 0.1 kg object, overshoots, lifts off the ground and bounces
-(or diverges just above the mass sim.scenario accepts); evaluated this way the contact is stable and
-settles for any mass.
-The force is clamped at 0 (the ground pushes, never pulls). Coulomb friction ``μ·F_y``
-(``ground_spring.friction``; 0 is the paper's frictionless ground) acts against the horizontal
-velocity, never more than stops it within the step.
+The object feels gravity and the ground while it would be below y = r after its next move.
+``ground: support`` is a rigid floor (:func:`support_push`: the least upward force for which the next
+move ends at or above y = r, the hand contact's cancellation applied to the floor), so an object of any
+mass rests exactly on it and nothing bounces. ``ground: paper`` is the paper's spring (k = 1000 N/m,
+damping c = 20 N·s/m), ``F_y = k·(r − y') − c·v_y'``, evaluated at the end of the step (y' after this
+step's move, v_y' the velocity the step gives it): for this one stiff force the update is backward Euler
+in the object's own height, ``F_y = (k·(r − y') − c·(v_y + g·dt)) / (1 + c·dt/m)`` (while held, m and
+the other forces are those of the hand–object pair). Plain forward Euler has ω·dt ≈ 1 for a 0.1 kg
+object, overshoots, lifts off the ground and bounces. Either push is clamped at 0 (the ground pushes,
+never pulls). Coulomb friction ``μ·F_y`` (``ground_spring.friction``; 0 is the paper's frictionless
+ground) acts against the horizontal velocity, never more than stops it within the step. In
+``ground: paper`` the spring is off from the first hand contact, and while the palm touches the object
+but the fingers are still closing, the palm holds it (:func:`palm_holds`, Algorithm 3's second branch).
 
 Force transfer (Algorithm 3, made Newton-correct). While the object is held in lift, carry (not
 release), hand and object move as one body without being attached: each keeps its own external force
@@ -58,26 +60,67 @@ def norm3(x, y, z):
 
 @jit
 def object_external(p, obj, vo, ground_on, coupled, lifting, out):
-    """Gravity, the ground spring and ground friction on the object (N) into ``out``.
+    """Gravity, the ground's push and ground friction on the object (N) into ``out``.
 
     ``coupled``: the object is held, so the mass that moves with it is m_h + m_o (else m_o);
-    ``lifting``: the phase is lift, so the arm's lift force also pushes that held body. Both only
-    enter the end-of-step velocity the spring's damping acts on.
+    ``lifting``: the phase is lift, so the arm's lift force also pushes that held body. Both enter
+    the end-of-step velocity the ground acts on. ``ground: support`` is a rigid floor
+    (:func:`support_push`), ``ground: paper`` the paper's spring (:func:`spring_push`).
     """
     dt = p.dt
     out[0], out[1], out[2] = 0.0, p.object_mass * p.gravity_y, 0.0
-    depth = p.object_radius - (obj[1] + vo[1] * dt)  # below the ground after this step's move
-    if ground_on and depth > 0.0:
-        m = p.palm_mass + p.object_mass if coupled else p.object_mass
-        other = out[1] + (p.lift_force if coupled and lifting else 0.0)
-        # F = k·d' − c·v' with v' = v + (F_other + F)·dt/m, solved for F (backward Euler in y)
-        c = p.spring_damping
-        spring = max((p.spring_k * depth - c * (vo[1] + other * dt / m)) / (1.0 + c * dt / m), 0.0)
-        out[1] += spring
+    if not ground_on:
+        return
+    m = p.palm_mass + p.object_mass if coupled else p.object_mass
+    other = out[1] + (p.lift_force if coupled and lifting else 0.0)
+    y_next = obj[1] + vo[1] * dt  # the height after this step's move (already fixed)
+    push = (
+        spring_push(p, y_next, vo[1], other, m)
+        if p.ground_paper
+        else support_push(p, y_next, vo[1], other, m)
+    )
+    if push > 0.0:
+        out[1] += push
         speed = math.sqrt(vo[0] * vo[0] + vo[2] * vo[2])
-        friction = min(p.ground_friction * spring, m * speed / dt) / max(speed, 1e-12)
+        friction = min(p.ground_friction * push, m * speed / dt) / max(speed, 1e-12)
         out[0] -= friction * vo[0]
         out[2] -= friction * vo[2]
+
+
+@jit
+def spring_push(p, y_next, vy, other, m):
+    """The paper's ground spring (N, ≥ 0) while the object is below y = r after this step's move:
+    ``F = k·d' − c·v'`` with ``v' = v + (F_other + F)·dt/m``, solved for F (backward Euler in y)."""
+    depth = p.object_radius - y_next
+    if depth <= 0.0:
+        return 0.0
+    dt, c = p.dt, p.spring_damping
+    return max((p.spring_k * depth - c * (vy + other * dt / m)) / (1.0 + c * dt / m), 0.0)
+
+
+@jit
+def support_push(p, y_next, vy, other, m):
+    """A rigid floor (N, ≥ 0): the least upward force for which the object's next move ends at or
+    above y = r, ``F = m·((r − y')/dt − v)/dt − F_other`` — the same unilateral cancellation the hand's
+    contact uses (``sim.contact``). An object resting on it stays exactly at y = r, whatever its mass,
+    and nothing bounces."""
+    dt = p.dt
+    return max(m * ((p.object_radius - y_next) / dt - vy) / dt - other, 0.0)
+
+
+@jit
+def palm_holds(p, f_arm, f_obj, vp, vo, f_palm, f_obj_total, stored):
+    """Algorithm 3's second branch (``ground: paper``): the palm has collided with the object but not
+    every hand particle has yet (the fingers are closing), so the palm takes the object's force
+    (``Fi = Fi − FJ``): the object moves with the palm instead of falling through the switched-off
+    ground. The arm holds the palm (``f_palm`` = ``f_arm``); the object is given the force that brings
+    it to the palm's next velocity (its external force cancelled), and that force is ``stored``."""
+    dt, m_h, m_o = p.dt, p.palm_mass, p.object_mass
+    for i in range(3):
+        f_palm[i] = f_arm[i]
+        v_palm_next = vp[i] + f_arm[i] * (dt / m_h)
+        f_obj_total[i] = m_o * (v_palm_next - vo[i]) / dt
+        stored[i] = f_obj_total[i] - f_obj[i]
 
 
 @jit

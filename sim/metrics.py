@@ -23,8 +23,12 @@ had a non-finite or absurd position or speed (beyond ``DIVERGED_M`` m or ``DIVER
 scenario stops there), and the likely cause; ``left_workspace``: the object went farther than
 ``WORKSPACE_M`` from where it started.
 
-``passed``: grasped, no pass-through, not diverged, in the workspace, and the thresholds of
-``THRESHOLDS`` (aim error < 2°, penetration < 1 mm, drift < 2 mm; penetration as DexGraspNet's 1 mm).
+``expected`` is what the physics says must happen (:func:`expected_outcome`: lifted when the lift
+force beats the object's weight by 10 %, stays when it is 10 % below it) and ``outcome`` what did.
+
+``passed``: grasped, no pass-through, not diverged, in the workspace, the outcome as expected, and
+the thresholds of ``THRESHOLDS`` (aim error < 2°, penetration < 1 mm, drift < 2 mm; penetration as
+DexGraspNet's 1 mm).
 """
 
 from __future__ import annotations
@@ -46,6 +50,18 @@ THRESHOLDS: dict[str, float] = {"aim_error_deg": 2.0, "max_penetration": 0.001, 
 DIVERGED_M = 1.0e4  # m: a palm or object this far from the origin has left physics
 DIVERGED_M_S = 1.0e4  # m/s
 WORKSPACE_M = 3.0  # m: an object this far from its start has left any plausible workspace
+LIFT_MARGIN = 0.1  # the lift force must beat the object's weight by 10 % to be expected to lift it
+
+
+def expected_outcome(lift_force: float, weight: float) -> str:
+    """What the physics says the grasp must do: "lifted" when the arm's lift force exceeds the
+    object's weight (N) by the margin, "stays" when it is below it by the margin, else "either"."""
+    if lift_force >= (1.0 + LIFT_MARGIN) * weight:
+        return "lifted"
+    if lift_force <= (1.0 - LIFT_MARGIN) * weight:
+        return "stays"
+    return "either"
+
 
 ACC_DTYPE = np.dtype(
     [
@@ -98,6 +114,12 @@ class Metrics:
     final_phase: str
     left_workspace: bool = False
     diverged: str | None = None  # why the run stopped early (None: it ran its duration)
+    expected: str = "either"  # what the physics says must happen: "lifted", "stays" or "either"
+
+    @property
+    def outcome(self) -> str:
+        """What happened to the object: "lifted" (with the hand) or "stays" (on the ground, or dropped)."""
+        return "lifted" if self.lifted else "stays"
 
     @property
     def fingers_in_contact_count(self) -> int:
@@ -115,6 +137,7 @@ class Metrics:
             "no_pass_through": not self.pass_through,
             "in_workspace": not self.left_workspace,
             "not_diverged": self.diverged is None,
+            "outcome_as_expected": self.expected in ("either", self.outcome),
         }
 
     @property
@@ -126,23 +149,25 @@ class Metrics:
         return {
             "scenario": self.scenario,
             "aim_error_deg": self.aim_error_deg,
-            "palm_speed_after_contact": self.palm_speed_after_contact,
-            "max_penetration": self.max_penetration,
+            "palm_speed_after_contact_m_s": self.palm_speed_after_contact,
+            "max_penetration_m": self.max_penetration,
             "fingers_in_contact": list(self.fingers_in_contact),
             "fingers_in_contact_count": self.fingers_in_contact_count,
             "joints_at_limit": list(self.joints_at_limit),
             "pass_through": self.pass_through,
-            "drift": self.drift,
-            "object_rise": self.object_rise,
-            "palm_rise": self.palm_rise,
+            "drift_m": self.drift,
+            "object_rise_m": self.object_rise,
+            "palm_rise_m": self.palm_rise,
             "lifted": self.lifted,
             "grasped": self.grasped,
-            "contact_time": self.contact_time,
-            "close_time": self.close_time,
-            "release_time": self.release_time,
+            "contact_time_s": self.contact_time,
+            "close_time_s": self.close_time,
+            "release_time_s": self.release_time,
             "final_phase": self.final_phase,
             "left_workspace": self.left_workspace,
             "diverged": self.diverged,
+            "expected": self.expected,
+            "outcome": self.outcome,
             "passed": self.passed,
         }
 
@@ -182,6 +207,11 @@ class Metrics:
                 "",
             ),
             ("  lifted", "yes" if self.lifted else "no", ""),
+            (
+                "  outcome / expected",
+                f"{self.outcome} / {self.expected}",
+                "ok" if self.checks["outcome_as_expected"] else "FAIL",
+            ),
             ("5 grasped (thumb + 2 fingers)", "yes" if self.grasped else "no", mark("grasped")),
             ("  final phase", self.final_phase, ""),
             (
@@ -333,7 +363,7 @@ def _divergence_cause(model, b: int) -> str:
     """The likely cause of scenario ``b`` leaving physics, in a few words a user can act on."""
     p = model.par[b]
     omega_dt = p.dt * math.sqrt(p.spring_k / p.object_mass)
-    if omega_dt > 1.0:
+    if p.ground_paper and omega_dt > 1.0:
         limit = 1.0 / math.sqrt(p.spring_k / p.object_mass)
         return (
             f"dt = {p.dt:g} s is too large for the ground spring (k = {p.spring_k:g} N/m on "
@@ -354,6 +384,8 @@ def finish(model, acc: np.ndarray, state) -> list[Metrics]:
     grasped = _thumb_and_two(acc.close_fingers.astype(bool)) & _thumb_and_two(acc.hold_fingers.astype(bool))
     col = {name: acc[name].tolist() for name in ACC_DTYPE.names}  # Python values, read once
     names, dt, phase = model.names, model.dt, state.phase.tolist()
+    weight = (-model.object_mass * model.gravity_y).tolist()
+    lift_force = model.lift_force.tolist()
     drift, rise_o, rise_p = drift.tolist(), rise[:, 1].tolist(), rise[:, 0].tolist()
     lifted, grasped = lifted.tolist(), grasped.tolist()
     out = []
@@ -387,6 +419,7 @@ def finish(model, acc: np.ndarray, state) -> list[Metrics]:
                 final_phase=PHASES[phase[b]],
                 left_workspace=col["max_excursion"][b] > WORKSPACE_M,
                 diverged=diverged,
+                expected=expected_outcome(lift_force[b], weight[b]),
             )
         )
     return out

@@ -111,6 +111,8 @@ def _forces(p, s, n, b, ph, w):
         forces.carry_force(p, n.arm_target[b], w.palm, w.vp, coupled, w.f_obj, w.f_arm)
     if coupled:
         forces.transfer(p, w.f_arm, w.f_obj, w.vp, w.vo, s.inst[b], w.f_palm, w.f_obj_total, w.stored)
+    elif ph == CLOSE and p.ground_paper and s.collided[b, 0]:
+        forces.palm_holds(p, w.f_arm, w.f_obj, w.vp, w.vo, w.f_palm, w.f_obj_total, w.stored)
     else:
         copy1(w.f_palm, w.f_arm)
         copy1(w.f_obj_total, w.f_obj)

@@ -45,7 +45,8 @@ from pathlib import Path  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from sim.infra.jit import jit  # noqa: E402
+import numba  # noqa: E402
+
 from sim.infra.memory import keep_freed_memory  # noqa: E402
 from sim.model import build_model  # noqa: E402
 from sim.run import Simulation  # noqa: E402
@@ -56,7 +57,7 @@ from sim.step import new_scratch, scenario_step  # noqa: E402
 TARGETS = {"single": 200_000.0, "batch": 1_500_000.0, "compile_s": 15.0, "cli_s": 1.0}
 
 
-@jit
+@numba.njit(nogil=True, error_model="numpy", _nrt=False)  # not cached: always the current step
 def _steps_only(par, s, n, w, steps):
     """The compiled steps of every scenario with nothing else (no metrics): the floor of a run."""
     for b in range(par.shape[0]):

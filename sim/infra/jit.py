@@ -11,6 +11,9 @@ of failing to import (``NUMBA_CACHE_DIR`` moves the cache).
 
 from __future__ import annotations
 
+import hashlib
+from pathlib import Path
+
 import numba
 
 # The compiled physics never allocates (its arrays come from Python), so it runs without numba's
@@ -19,6 +22,36 @@ import numba
 # option is numba's own but private (``_nrt``); a compiled function that allocated would fail to
 # compile ("NRT required but not enabled"), which the test suite would show at once.
 _NO_NRT = {"_nrt": False}
+
+
+_SIM = Path(__file__).resolve().parent.parent
+_STAMP = "numba-sources.sha256"
+
+
+def refresh_cache(root: Path = _SIM) -> bool:
+    """Drop numba's cached code under ``root`` when any of its Python sources changed.
+
+    numba checks only the source file of each cached function, not the files of the functions it
+    calls; an edit to ``sim/forces.py`` would leave ``sim/run.py``'s cached run using the old forces.
+    So the whole package's sources are hashed, and a changed hash empties the cache (it then
+    compiles once). Returns whether it emptied it. Does nothing where the cache is not writable."""
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+    stamp = root / "__pycache__" / _STAMP
+    try:
+        if stamp.is_file() and stamp.read_text() == digest.hexdigest():
+            return False
+        for cached in (*root.rglob("__pycache__/*.nbi"), *root.rglob("__pycache__/*.nbc")):
+            cached.unlink()
+        stamp.parent.mkdir(exist_ok=True)
+        stamp.write_text(digest.hexdigest())
+    except OSError:  # a read-only install: its sources never change anyway
+        return False
+    return True
+
+
+refresh_cache()
 
 
 def jit(fn=None, *, inline: bool = False):

@@ -16,17 +16,20 @@ def test_simulate_json_reports_the_five_questions(capsys):
     m = out["metrics"]
     for key in (
         "aim_error_deg",
-        "palm_speed_after_contact",
-        "max_penetration",
+        "palm_speed_after_contact_m_s",
+        "max_penetration_m",
         "fingers_in_contact",
         "joints_at_limit",
         "pass_through",
-        "drift",
-        "object_rise",
-        "palm_rise",
+        "drift_m",
+        "object_rise_m",
+        "palm_rise_m",
         "grasped",
+        "expected",
+        "outcome",
     ):
         assert key in m
+    assert m["expected"] == m["outcome"] == "lifted" and m["passed"]  # 12 N lifts the 0.5 kg ball
     assert out["scenario"]["name"] == "default"
 
 

@@ -73,11 +73,10 @@ def test_heavy_object_stays_on_the_ground_and_holds_the_hand_down():
     assert 12.0 < 2.0 * 9.8  # the lift force is below the weight
     assert not m.lifted and m.grasped and m.final_phase == "lift"
     y = r.trajectory.pos[:, 0, OBJECT_INDEX, 1]
-    # the sudden pull makes the pair spring back off the soft ground (k = 1000 N/m, pressed 19.6 mm)
-    # by about a millimetre at most, then it settles pressed into it: F_lift + spring = weight
-    assert y.max() < 0.04 + 0.002
-    assert_allclose(y[-50:], 0.04 - (2.0 * 9.8 - 12.0) / 1000.0, atol=2e-4)
-    assert m.palm_rise < 0.25 * 0.10  # far from the lift height
+    # the rigid support ground holds it at y = r, within 1 mm, however the arm pulls: no rebound
+    assert np.all(np.abs(y - 0.04) < 1e-3)
+    assert abs(m.object_rise) < 1e-6 and m.palm_rise < 1e-3
+    assert m.expected == m.outcome == "stays" and m.passed  # 12 N cannot lift 19.6 N, as expected
     assert m.drift < 2e-3
 
 
@@ -102,7 +101,7 @@ def test_release_drops_the_object_to_the_ground():
     final = r.final
     assert PHASES[final.phase[0]] == "release"
     y = final.pos[0, OBJECT_INDEX, 1]
-    assert y == pytest.approx(0.04 - 0.5 * 9.8 / 1000.0, abs=5e-4)  # resting on the ground spring
+    assert y == pytest.approx(0.04, abs=1e-6)  # resting on the rigid ground
     assert np.linalg.norm(final.vel[0, OBJECT_INDEX]) < 1e-3
     assert not final.collided[0].any()
     # it fell: the object dropped by about the height it had been carried to
@@ -204,3 +203,34 @@ def test_arm_forces_by_hand(unequal):
     # 5 cm short: 1.3·0.2/0.01 = 26 N asked, capped at the lift force
     forces.carry_force(p, far, palm, rest, False, weight, out)
     assert_allclose(out, [0.0, 0.0, 12.0])
+
+
+def test_support_ground_holds_every_object_up_to_2kg_within_1mm():
+    for mass in (0.05, 0.5, 1.0, 2.0):
+        lift = 0.5 * 9.8 * mass  # half the weight: it must stay, pressed down by nothing but itself
+        r = run("default", f"object.mass={mass}", f"hand.lift_force={lift}", "duration=3.0")
+        y = r.trajectory.pos[:, 0, OBJECT_INDEX, 1]
+        assert np.all(y > 0.04 - 1e-3), mass
+        m = r.metrics[0]
+        assert not m.lifted and m.object_rise is not None and abs(m.object_rise) < 1e-3, mass
+
+
+def test_paper_ground_palm_holds_a_light_object_while_the_fingers_close():
+    # Algorithm 3's second branch: the spring is off from the first contact, and until every hand
+    # particle has collided the palm takes the object's force, so the light ball does not fall through
+    r = run("default", "ground=paper", "object.mass=0.1")
+    tr, m = r.trajectory, r.metrics[0]
+    closing = tr.phase[:, 0] == PHASES.index("close")
+    assert closing.any()
+    y = tr.pos[:, 0, OBJECT_INDEX, 1]
+    assert y[closing].min() > 0.04 - 1e-3  # held by the palm, not below the floor
+    assert m.grasped and m.lifted and m.expected == "lifted" and m.passed
+
+
+def test_paper_ground_still_reproduces_the_papers_heavy_object_failure():
+    # the paper: the ground spring is off once the hand touches the object, and a lift force below
+    # the weight cannot carry it, so the pair sinks through the floor
+    r = run("heavy_object", "ground=paper")
+    y = r.trajectory.pos[:, 0, OBJECT_INDEX, 1]
+    assert y.min() < 0.0
+    assert not r.metrics[0].passed

@@ -90,8 +90,8 @@ def test_initial_state_is_at_rest_in_the_start_pose():
 
 
 def test_a_diverging_run_stops_and_names_the_step_and_the_cause():
-    # a 10 g ball with the ground spring 1e9 N/m at dt = 0.01 s: explicit Euler blows up
-    sc = load_scenario("default", ["ground_spring.k=1000000000.0", "object.mass=0.01"])
+    # a 10 g ball on the paper's ground spring at 1e9 N/m, dt = 0.01 s: explicit Euler blows up
+    sc = load_scenario("default", ["ground=paper", "ground_spring.k=1000000000.0", "object.mass=0.01"])
     m = simulate([sc]).metrics[0]
     assert m.diverged is not None and "diverged at step" in m.diverged and "ground spring" in m.diverged
     assert not m.passed and not m.checks["not_diverged"]

@@ -14,7 +14,8 @@ from sim.step import step
 
 
 def test_one_euler_step_by_hand():
-    sc = load_scenario("default")
+    # the paper's ground (a spring, on until the hand first touches the object) to check its numbers
+    sc = load_scenario("default", ["ground=paper"])
     model = build_model(sc)
     s0 = initial_state(model)
     s1 = step(model, s0)
@@ -51,6 +52,27 @@ def test_one_euler_step_by_hand():
     spring3 = (1000.0 * d_next - 20.0 * (v2 - 9.8 * dt)) / (1 + 20.0 * dt / m_o)
     assert_allclose(s3.force[0, OBJECT_INDEX], [0.0, -9.8 * m_o + spring3, 0.0], atol=1e-12)
     assert_allclose(s2.t, [0.02])
+
+
+def test_the_support_ground_holds_a_resting_object_exactly_whatever_its_mass():
+    # ground: support is a rigid floor: F = m·((r − y')/dt − v)/dt − F_other, so gravity is cancelled
+    for mass in (0.01, 0.5, 2.0):
+        model = build_model(load_scenario("default", [f"object.mass={mass}", "duration=0.5"]))
+        s = initial_state(model)
+        for _ in range(30):
+            s = step(model, s)
+            assert_allclose(s.force[0, OBJECT_INDEX], [0.0, 0.0, 0.0], atol=1e-9)
+            assert_allclose(s.vel[0, OBJECT_INDEX], 0.0, atol=1e-12)
+            assert_allclose(s.pos[0, OBJECT_INDEX, 1], 0.04, atol=1e-12)
+
+
+def test_the_support_ground_stops_a_falling_object_on_it_without_sinking_or_bouncing():
+    sc = load_scenario("default", ["object.position=[0.0,0.1,0.3]", "object.mass=2.0", "duration=1.0"])
+    r = simulate([sc], record=True)
+    y = r.trajectory.pos[:, 0, OBJECT_INDEX, 1]
+    assert y.min() >= 0.04 - 1e-9  # never below its radius
+    landed = int(np.argmax(y <= 0.04 + 1e-9))
+    assert 0 < landed and np.all(np.abs(y[landed:] - 0.04) < 1e-9)  # and stays, no bounce
 
 
 def test_step_is_pure():
