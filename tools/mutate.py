@@ -21,6 +21,8 @@ Settings, and why:
   each mutant, only the selected tests that reach the mutated function.
 - ``string.lower``/``string.upper`` mutants are off: they only re-case a literal that the
   ``string.wrap`` mutant (``"x"`` -> ``"XXxXX"``) already changes, so they add no power, only runs.
+- A mutant's CPU-time limit is ``4 x (its tests' time + 5 s)`` (mutmut's default is 30 x): a mutant
+  that makes the code loop forever counts as killed (timeout) within a minute or two, not ten.
 - ``--max-children`` defaults to 1 (the machine is shared); ``PYTHONPATH`` points subprocesses that a
   test starts (``python -m bridge ...``) at the mutated copy too, so those tests can kill mutants.
 
@@ -35,6 +37,7 @@ import json
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tarfile
@@ -52,6 +55,7 @@ _BUS_TESTS = (
     "tests/bridge/test_bus_sdk.py",
     "tests/bridge/test_bus_emulated.py",
     "tests/bridge/test_safety_mutants.py",
+    "tests/bridge/test_bus_mutants.py",
 )
 _DRIVE_TESTS = (
     "tests/bridge/test_drive.py",
@@ -152,6 +156,8 @@ pytest_add_cli_args_test_selection = {_toml_list(tests)}
 pytest_add_cli_args = {_toml_list(["-p", "no:cacheprovider", *(f"--deselect={t}" for t in DESELECT)])}
 disable_mutation_types = {_toml_list(DISABLED_MUTATION_TYPES)}
 use_git_change_detection = false
+timeout_multiplier = 2.0
+timeout_constant = 5.0
 """
     with open(copy / "pyproject.toml", "a", encoding="utf-8") as f:
         f.write(config)
@@ -224,6 +230,13 @@ def _mutmut() -> str:
     return exe
 
 
+def _foreground_signals() -> None:
+    """In mutmut's process: SIGINT and SIGTERM as in a foreground shell, so the guard's signal tests
+    mean the same when this tool runs as a background job (which inherits SIGINT ignored)."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _scratch(module: str) -> Path:
     return SCRATCH / module.replace("/", "_").removesuffix(".py")
 
@@ -249,6 +262,7 @@ def run_module(module: str, *, max_children: int, worktree: bool, keep: bool, lo
             env=env,
             stdout=out,
             stderr=subprocess.STDOUT,
+            preexec_fn=_foreground_signals,
         )
     if proc.returncode != 0 or not (copy / "mutants" / (module + ".meta")).exists():
         tail = (copy / "mutmut.log").read_text(encoding="utf-8", errors="replace")[-3000:]
