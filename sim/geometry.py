@@ -32,23 +32,8 @@ import numpy as np
 from .infra.errors import ConfigError, MultipleConfigError
 from .infra.paths import resolve_config
 from .infra.yamlio import Locations, load_yaml
+from .kinematics import euler_to_matrix
 from .names import FINGER_JOINTS, FINGERS, PHALANGES, finger_phalanges
-
-
-def euler_matrix(rx: float, ry: float, rz: float) -> np.ndarray:
-    """``Ry(ry) · Rx(rx) · Rz(rz)`` as a (3, 3) array (the palm's and the finger bases' convention)."""
-    cx, sx, cy, sy, cz, sz = (
-        math.cos(rx),
-        math.sin(rx),
-        math.cos(ry),
-        math.sin(ry),
-        math.cos(rz),
-        math.sin(rz),
-    )
-    rot_x = np.array([[1.0, 0.0, 0.0], [0.0, cx, -sx], [0.0, sx, cx]])
-    rot_y = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
-    rot_z = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
-    return rot_y @ rot_x @ rot_z
 
 
 @dataclass(frozen=True)
@@ -155,7 +140,7 @@ def parse_geometry(data: Any, loc: Locations, name: str) -> HandGeometry:
         if "base_rotation" in spec:
             rot = r.vec3(spec, key, "base_rotation")
             if np.all(np.isfinite(rot)):
-                base_rotation[f] = euler_matrix(*rot)
+                base_rotation[f] = euler_to_matrix(rot)
         for k, phalanx in enumerate(phalanges):
             if phalanx not in spec:
                 continue
