@@ -374,3 +374,13 @@ def test_a_servo_that_dies_during_the_start_ramp_stops_the_run_inside_the_ramp(t
     assert set(phases[:-1]) == {"ramp"} and phases[-1] == "stop"
     assert rows.column("event")[-1].startswith("fault: servo 7")
     assert not any(s.torque for sid, s in bus.mock_servos.items() if sid != 7)
+
+
+@pytest.mark.timeout(5)
+def test_signal_names_for_exit_messages():
+    from bridge.guard import signal_name
+
+    assert signal_name(signal.SIGHUP) == "SIGHUP"
+    assert signal_name(0) == "signal 0"  # no name, and below the real-time range
+    if hasattr(signal, "SIGRTMIN"):
+        assert signal_name(signal.SIGRTMIN + 3) == "SIGRTMIN+3"
