@@ -37,13 +37,27 @@ def _positive(v: Any) -> str | None:
     return None if v > 0 else f"must be > 0, got {v}"
 
 
+MAX_DT = 0.05  # s: half the arm's carry time constant (sim.forces.CARRY_TIME_CONSTANT, 0.1 s)
+
+
+def _step(v: Any) -> str | None:
+    if not v > 0:
+        return f"must be > 0, got {v}"
+    if v > MAX_DT:
+        return (
+            f"must be at most {MAX_DT} s (explicit Euler overshoots the arm's 0.1 s controllers above it), "
+            f"got {v}"
+        )
+    return None
+
+
 def _non_negative(v: Any) -> str | None:
     return None if v >= 0 else f"must be >= 0, got {v}"
 
 
 SCHEMA: dict[str, Field] = {
     "name": Field("str", "default", "A label for logs and sweep tables."),
-    "dt": Field("float", 0.01, "Time step of Algorithm 1 (s). The paper uses 0.01.", check=_positive),
+    "dt": Field("float", 0.01, "Time step of Algorithm 1 (s). The paper uses 0.01.", check=_step),
     "duration": Field("float", 6.0, "Simulated time (s).", check=_positive),
     "gravity": Field("bool", True, "The paper's gravity toggle (9.8 m/s² along -y)."),
     "rotation": Field(

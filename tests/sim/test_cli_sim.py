@@ -4,6 +4,8 @@ import csv
 import itertools
 import json
 
+import pytest
+
 from bridge.cli import main
 from sim.infra.csvlog import read_csv_log
 from sim.names import JOINTS, PARTICLES
@@ -118,3 +120,26 @@ def test_the_first_compile_is_announced_on_stderr(capsys, monkeypatch):
     monkeypatch.setattr(run, "needs_compile", lambda: False)
     assert main(["simulate", "--json"]) == 0
     assert capsys.readouterr().err == ""
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["hand.lift_force=1e12"],  # the object would be thrown 2.7e8 m up
+        ["ground=paper", "ground_spring.k=1e9", "object.mass=0.01"],  # the spring explodes
+    ],
+)
+def test_a_run_that_leaves_physics_never_passes_and_exits_2(capsys, overrides):
+    argv = ["simulate", "--json"]
+    for kv in overrides:
+        argv += ["--set", kv]
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert "diverged at step" in captured.err and captured.err.count("\n") == 1
+    assert json.loads(captured.out)["metrics"]["passed"] is False
+
+
+def test_a_step_too_large_for_the_controllers_is_refused(capsys):
+    assert main(["simulate", "--set", "dt=0.2"]) == 2
+    err = capsys.readouterr().err
+    assert "dt" in err and "at most 0.05" in err and err.count("\n") == 1
