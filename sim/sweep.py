@@ -273,7 +273,8 @@ def ordered(
     *,
     on_submit: Callable[[Chunk, FutureLike], None] | None = None,
 ) -> Iterator[ChunkResult]:
-    """Submit chunks and yield their results in chunk order.
+    """Submit chunks and yield their results in the order of ``work`` (any chunks, in any order:
+    a resumed sweep starts past its first chunk).
 
     At most ``window`` chunks are submitted and not yet taken by the caller at any time (running,
     queued, or finished and waiting for an earlier one): that is the reorder buffer, and the bound on
@@ -283,37 +284,38 @@ def ordered(
     if window < 1:
         raise ValueError(f"window must be >= 1, got {window}")
     pending = iter(work)
-    futures: dict[int, FutureLike] = {}
+    futures: dict[int, FutureLike] = {}  # by submission number
     finished: queue.SimpleQueue[int] = queue.SimpleQueue()
     done: set[int] = set()
-    next_index = 0
+    submitted = taken = 0
     exhausted = False
 
     def fill() -> None:
-        nonlocal exhausted
+        nonlocal exhausted, submitted
         while not exhausted and len(futures) < window:
             chunk = next(pending, None)
             if chunk is None:
                 exhausted = True
                 return
             future = submit(chunk)
-            futures[chunk.index] = future
+            futures[submitted] = future
             if on_submit is not None:
                 on_submit(chunk, future)
-            future.add_done_callback(lambda _f, k=chunk.index: finished.put(k))
+            future.add_done_callback(lambda _f, k=submitted: finished.put(k))
+            submitted += 1
 
     fill()
     while futures:
-        while next_index not in done:
+        while taken not in done:
             # A timeout keeps the wait interruptible (Ctrl-C) on every platform.
             try:
                 k = finished.get(timeout=0.5)
             except queue.Empty:
                 continue
             done.add(k)
-        future = futures.pop(next_index)
-        done.discard(next_index)
-        next_index += 1
+        future = futures.pop(taken)
+        done.discard(taken)
+        taken += 1
         result = future.result()
         yield result
         fill()  # after the caller is done with it: at most ``window`` chunks held at any time

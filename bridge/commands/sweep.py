@@ -11,6 +11,7 @@ output path) is checked before any scenario runs.
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import os
 import re
@@ -295,7 +296,13 @@ def _mp_context():
     methods = mp.get_all_start_methods()
     if "fork" in methods and threading.active_count() == 1:
         return mp.get_context("fork")
-    return mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+    if "forkserver" in methods:
+        ctx = mp.get_context("forkserver")
+        # Preload the simulation in the server, and not ``__main__``: the forkserver would run the main
+        # script again, and ``python -m bridge`` has no ``if __name__ == "__main__"`` guard.
+        ctx.set_forkserver_preload(["sim.sweep", "sim.run"])
+        return ctx
+    return mp.get_context("spawn")
 
 
 @dataclass
@@ -309,6 +316,7 @@ class Engine:
     close: Callable[[bool], None]
     describe: str
     lost: Callable[[BaseException], str | None] = field(default=lambda err: None)
+    restart: Callable[[], Engine] | None = None  # a fresh engine after ``lost`` (a local pool)
 
     @property
     def window(self) -> int:
@@ -340,15 +348,21 @@ def _pool(spec, workers: int) -> Engine:
         if not abort:
             executor.shutdown(wait=True)
             return
+        manager = getattr(executor, "_executor_manager_thread", None)
         executor.shutdown(wait=False, cancel_futures=True)
         kill = getattr(executor, "terminate_workers", None)  # Python 3.14+
         if kill is not None:
             kill()
             return
-        for proc in list((getattr(executor, "_processes", None) or {}).values()):
+        procs = list((getattr(executor, "_processes", None) or {}).values())
+        for proc in procs:
             proc.terminate()
-        for proc in list((getattr(executor, "_processes", None) or {}).values()):
+        for proc in procs:
             proc.join(timeout=5)
+        # With the workers gone the pool's thread ends: a pool started after this one (a restart)
+        # can fork again.
+        if manager is not None:
+            manager.join(timeout=5)
 
     def lost(err: BaseException) -> str | None:
         if isinstance(err, BrokenProcessPool):
@@ -362,6 +376,7 @@ def _pool(spec, workers: int) -> Engine:
         close,
         f"{workers} worker processes",
         lost,
+        restart=lambda: _pool(spec, workers),
     )
 
 
@@ -454,7 +469,7 @@ def _positive(value: int, option: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from sim.scenario import load_scenario
-    from sim.sweep import chunks, header, make_spec, ordered
+    from sim.sweep import header, make_spec
 
     # Everything a user can get wrong is checked before anything runs.
     chunk = _positive(args.chunk, "--chunk")
@@ -499,7 +514,7 @@ def run(args: argparse.Namespace) -> int:
         except OSError as err:
             engine.close(True)
             raise ConfigError(f"cannot write: {err.strerror}", where=f"--out {out}") from None
-        return _stream(args, spec, engine, f, out, chunks(size, chunk), size, chunk, ordered)
+        return _stream(args, spec, engine, f, out, size, chunk)
     finally:
         _close_quietly(f)
 
@@ -512,44 +527,61 @@ def _close_quietly(f: IO[str]) -> None:
         pass
 
 
-def _stream(args, spec, engine: Engine, f: IO[str], out: Path, work, size: int, chunk: int, ordered) -> int:
+MAX_RESTARTS = 3  # a local pool whose worker died is replaced this many times per sweep
+
+
+def _stream(args, spec, engine: Engine, f: IO[str], out: Path, size: int, chunk: int) -> int:
     from bridge.progress import Progress
+    from sim.sweep import chunks, ordered
 
     from ..guard import stop_behind
 
     totals = _Totals()
     progress = Progress(f"sweep of {size:,} scenarios", unit="scenario")
     began = time.perf_counter()
-    aborted = True
-    try:
-        with _StopSignals() as stop:
+    restarts = 0
+    with _StopSignals() as stop:
+        while True:
+            # Chunks are index ranges, so a sweep resumes at the first chunk not yet written.
+            work = itertools.islice(chunks(size, chunk), totals.rows // chunk, None)
             try:
                 for result in ordered(engine.submit, work, engine.window):
                     with stop.critical():
                         _write(f, out, result.text, totals.rows)
                         totals.add(result)
                     progress.update(totals.rows, size)
-                aborted = False
+                engine.close(False)
+                break
             except ConfigError:
+                engine.close(True)
                 raise
             except BaseException as err:
+                engine.close(True)
                 stopped = stop_behind(err)  # also a signal that surfaced wrapped in a SystemError
-                if stopped is None and not isinstance(err, KeyboardInterrupt):
-                    why = engine.lost(err) if isinstance(err, Exception) else None
-                    if why is None:
-                        raise  # a bug: keep the traceback
+                if stopped is not None or isinstance(err, KeyboardInterrupt):
+                    signum = int(stopped.signum) if stopped is not None else int(signal.SIGINT)
+                    progress.done()
+                    print(
+                        f"graspbridge: sweep stopped by signal {signum}: wrote {totals.rows:,} of "
+                        f"{size:,} rows to {out} (complete rows, in grid order)",
+                        file=sys.stderr,
+                    )
+                    return 128 + signum
+                why = engine.lost(err) if isinstance(err, Exception) else None
+                if why is None:
+                    raise  # a bug: keep the traceback
+                if engine.restart is None or restarts >= MAX_RESTARTS:
+                    progress.done()
                     raise BridgeError(f"sweep: {why}; {out} holds the first {totals.rows:,} rows") from None
-                signum = int(stopped.signum) if stopped is not None else int(signal.SIGINT)
+                restarts += 1
                 progress.done()
                 print(
-                    f"graspbridge: sweep stopped by signal {signum}: wrote {totals.rows:,} of "
-                    f"{size:,} rows to {out} (complete rows, in grid order)",
+                    f"graspbridge: warning: {why}; running the sweep on from row {totals.rows:,} "
+                    f"with new workers (restart {restarts} of {MAX_RESTARTS})",
                     file=sys.stderr,
                 )
-                return 128 + signum
-    finally:
-        engine.close(aborted)
-        progress.done()
+                engine = engine.restart()
+    progress.done()
     seconds = time.perf_counter() - began
     return _summarise(args, totals, size, seconds, engine, chunk, out)
 

@@ -218,6 +218,17 @@ def _million_point_sweep(out, *extra):
     )
 
 
+def _end(proc):
+    """A sweep that did not end by itself is killed with its workers (its own process group or not)."""
+    if proc.poll() is None:
+        for pid in [*_children(proc.pid), proc.pid]:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        proc.wait()
+
+
 def _peak_rss_mib(pid):
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("VmHWM:"):
@@ -242,7 +253,10 @@ def test_a_stopped_million_point_sweep_leaves_complete_rows_in_order(tmp_path, s
         os.killpg(proc.pid, sig)
     else:
         proc.send_signal(sig)
-    _, err = proc.communicate(timeout=30)
+    try:
+        _, err = proc.communicate(timeout=30)
+    finally:
+        _end(proc)
     assert proc.returncode == 128 + sig, err
     assert err.count("\n") == 1 and "Traceback" not in err, err
     m = re.search(rf"stopped by signal {int(sig)}: wrote ([\d,]+) of 1,000,000 rows", err)
@@ -271,23 +285,31 @@ def _children(pid):
 
 
 @pytest.mark.slow
-def test_a_local_worker_that_dies_is_one_line_exit_3_and_the_rows_before_it_stay(tmp_path):
-    out = tmp_path / "big.csv"
-    proc = _million_point_sweep(out, "--workers", "2")
+def test_a_local_worker_that_dies_is_replaced_and_no_row_is_lost(tmp_path, capsys):
+    grid = ["--grid", f"object.mass={values(80, 0.1, 2)}", "--grid", f"hand.lift_force={values(25, 5, 25)}"]
+    argv = ["sweep", *grid, "--set", "duration=2", "--chunk", "25"]
+    local = tmp_path / "one.csv"
+    assert main([*argv, "--workers", "1", "--out", str(local)]) == 0
+    capsys.readouterr()
+    out = tmp_path / "two.csv"
+    cmd = [sys.executable, "-m", "bridge", *argv, "--workers", "2", "--out", str(out)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and proc.poll() is None:
-        if out.exists() and out.read_text().count("\n") > 300:
+        if out.exists() and out.read_text().count("\n") > 1:  # the workers are busy
             break
-        time.sleep(0.05)
+        time.sleep(0.01)
     workers = _children(proc.pid)
     assert workers and proc.poll() is None, proc.communicate()
     os.kill(workers[0], signal.SIGKILL)
-    _, err = proc.communicate(timeout=30)
-    assert proc.returncode == 3, err
-    assert err.count("\n") == 1 and "a worker process died" in err and "Traceback" not in err, err
-    written = int(re.search(r"holds the first ([\d,]+) rows", err).group(1).replace(",", ""))
-    rows = rows_of(out)
-    assert len(rows) == written and [r["scenario"] for r in rows] == [f"default#{i}" for i in range(written)]
+    try:
+        stdout, err = proc.communicate(timeout=60)
+    finally:
+        _end(proc)
+    assert proc.returncode == 0, err
+    assert "a worker process died" in err and "with new workers (restart 1 of 3)" in err, err
+    assert "Traceback" not in err and "2,000 scenarios in" in stdout
+    assert out.read_bytes() == local.read_bytes()  # complete, ordered, nothing twice
 
 
 # --- Dask -----------------------------------------------------------------------------------------

@@ -96,6 +96,13 @@ def test_ordered_yields_in_chunk_order_with_at_most_window_outstanding():
     assert peak[0] == 6  # the window was used, and never exceeded
 
 
+def test_ordered_resumes_past_the_first_chunk():
+    with ThreadPoolExecutor(2) as pool:
+        work = itertools.islice(chunks(20, 2), 4, None)  # a sweep resumed at row 8
+        got = [c.index for c in ordered(lambda c: pool.submit(lambda: c), work, window=3)]
+    assert got == [4, 5, 6, 7, 8, 9]
+
+
 def test_ordered_submits_lazily_and_raises_a_chunks_error_in_its_turn():
     submitted = []
 
