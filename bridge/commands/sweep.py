@@ -3,8 +3,8 @@ into a CSV of metrics, and a pass rate.
 
 The grid is never materialised: ``sim.sweep`` cuts it into chunks of ``--chunk`` points, each run as
 one batch on a worker, and the rows are written in grid order as chunks finish (flushed, at most a
-few chunks buffered), so memory is bounded by the chunk and a stopped sweep (Ctrl-C, SIGTERM,
-SIGHUP) leaves a CSV of complete rows. Everything a user can get wrong (the grid, the options, the
+few chunks buffered), so memory is bounded by the chunk and a stopped sweep (Ctrl-C, or any
+signal of ``bridge.guard.STOP_SIGNALS``) leaves a CSV of complete rows. Everything a user can get wrong (the grid, the options, the
 output path) is checked before any scenario runs.
 """
 
@@ -16,7 +16,6 @@ import math
 import os
 import re
 import signal
-import stat
 import sys
 import threading
 import time
@@ -29,9 +28,11 @@ from typing import IO, Any
 
 import yaml
 
-from sim.infra.errors import ConfigError
+from sim.infra.errors import ConfigError, OutputError
+from sim.infra.paths import check_output, open_output
 
 from ..errors import BridgeError
+from ..guard import STOP_SIGNALS
 from . import _shared
 
 NAME = "sweep"
@@ -42,7 +43,6 @@ HELP = (
 MAX_SCENARIOS = 1_000_000
 DEFAULT_CHUNK = 256
 DASK_HINT = "pip install 'graspbridge[dask]'"
-STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
 SHOWN_ERRORS = 10
 
 
@@ -179,65 +179,12 @@ def check_keys(base, grid) -> None:
         raise ConfigError("unknown key", where=f"--grid {axis.key}")
 
 
-# --- the output path --------------------------------------------------------------------------------
-# TODO(merge): another engineer is writing a shared output-path checker in bridge/ for the other
-# commands; this one is meant to be folded into it.
-
-
-def check_out_path(path: str, *, force: bool, option: str = "--out") -> Path:
-    """Refuse an output path that cannot work, before any work starts: a directory, a missing folder,
-    a folder that is not writable, an existing file (unless ``force``). Devices (``/dev/null``) are
-    allowed; a device that refuses writes (``/dev/full``) fails at the header, before any point runs."""
-    p = Path(path)
-    where = f"{option} {path}"
-    if not path:
-        raise ConfigError("empty path", where=option)
-    try:
-        st = p.stat()
-    except FileNotFoundError:
-        st = None
-    except OSError as err:
-        raise ConfigError(f"cannot use it: {err.strerror}", where=where) from None
-    if st is not None:
-        if stat.S_ISDIR(st.st_mode):
-            raise ConfigError("is a directory; give a file name", where=where)
-        if stat.S_ISREG(st.st_mode):
-            if not force:
-                raise ConfigError("exists; pass --force to overwrite it, or choose another name", where=where)
-            if not os.access(p, os.W_OK):
-                raise ConfigError("is not writable", where=where)
-        return p
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.exists():
-        raise ConfigError(f"folder {parent} does not exist", where=where)
-    if not parent.is_dir():
-        raise ConfigError(f"{parent} is not a folder", where=where)
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ConfigError(f"folder {parent} is not writable", where=where)
-    return p
-
-
-def open_out(p: Path, *, force: bool) -> IO[str]:
-    """Open for writing; without ``force`` a regular file must not exist (created exclusively, so a
-    file that appeared since the check is not overwritten either)."""
-    where = f"--out {p}"
-    exists_non_regular = p.exists() and not p.is_file()
-    mode = "w" if force or exists_non_regular else "x"
-    try:
-        return open(p, mode, newline="", encoding="utf-8")
-    except FileExistsError:
-        raise ConfigError(
-            "exists; pass --force to overwrite it, or choose another name", where=where
-        ) from None
-    except OSError as err:
-        raise ConfigError(f"cannot write: {err.strerror}", where=where) from None
-
-
 # --- stopping -----------------------------------------------------------------------------------------
 
 
 class _StopSignals:
-    """While active (main thread only), SIGINT/SIGTERM/SIGHUP raise ``StopRequested`` — except inside
+    """While active (main thread only), every signal of ``bridge.guard.STOP_SIGNALS`` raises
+    ``StopRequested`` — except inside
     ``critical()`` (a chunk's rows being written), where the signal is held until the write is done,
     so the CSV always ends on a complete row."""
 
@@ -488,8 +435,8 @@ def run(args: argparse.Namespace) -> int:
             "raise it with --max-scenarios N if you mean it",
             where="--grid",
         )
-    _shared.prepare_simulation()  # a bad GRASPBRIDGE_SIM_BACKEND is bad input too (nothing compiles yet)
-    out = check_out_path(args.out, force=args.force)
+    _shared.prepare_simulation()
+    out = check_output(args.out, what="sweep CSV", force=args.force, inputs=_shared.scenario_inputs(args))
     if args.dask:
         try:
             import distributed  # noqa: F401
@@ -503,7 +450,13 @@ def run(args: argparse.Namespace) -> int:
     spec = make_spec(base, grid)  # one one-step run: the metrics' column names
     engine = dask_engine(spec, args.dask, args.dask_timeout) if args.dask else local_engine(spec, workers)
     try:
-        f = open_out(out, force=args.force)
+        try:
+            f = open_output(out, force=args.force, what="sweep CSV")
+        except FileExistsError:  # created since the check: an earlier result is never overwritten
+            raise OutputError(
+                "the sweep CSV already exists: pass --force to overwrite it, or choose another path",
+                where=str(out),
+            ) from None
     except BaseException:
         engine.close(True)
         raise

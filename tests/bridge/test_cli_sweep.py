@@ -166,9 +166,9 @@ def test_a_grid_where_every_point_is_invalid_is_exit_2_with_the_reason(tmp_path,
     [
         ("{tmp}", "is a directory"),
         ("{tmp}/nodir/x.csv", "folder {tmp}/nodir does not exist"),
-        ("{tmp}/old.csv", "exists; pass --force to overwrite it"),
-        ("/dev/full", "cannot write: No space left on device"),
-        ("/proc/x.csv", "--out /proc/x.csv"),
+        ("{tmp}/old.csv", "already exists: pass --force to overwrite it"),
+        ("/dev/full", "cannot write the sweep CSV under /dev"),
+        ("/proc/x.csv", "cannot write the sweep CSV under /proc"),
     ],
 )
 def test_an_unusable_output_path_is_refused_before_any_point_runs(
