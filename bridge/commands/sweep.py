@@ -4,8 +4,8 @@ into a CSV of metrics, and a pass rate.
 The grid is never materialised: ``sim.sweep`` cuts it into chunks of ``--chunk`` points, each run as
 one batch on a worker, and the rows are written in grid order as chunks finish (flushed, at most a
 few chunks buffered), so memory is bounded by the chunk and a stopped sweep (Ctrl-C, or any
-signal of ``bridge.guard.STOP_SIGNALS``) leaves a CSV of complete rows. Everything a user can get wrong (the grid, the options, the
-output path) is checked before any scenario runs.
+signal of ``bridge.guard.STOP_SIGNALS``) leaves a CSV of complete rows. Everything a user can get
+wrong (the grid, the options, the output path) is checked before any scenario runs.
 """
 
 from __future__ import annotations
