@@ -16,6 +16,11 @@ raw killed / mutants beside it -- and every mutant that was not killed, as ``fil
 (or why it is a reviewed equivalent, from ``tools/mutate_equivalents.txt``) and the diff.
 ``--json FILE`` writes the same as JSON; ``--report`` re-reads a run kept with ``--keep``.
 
+Why mutmut 3 and not cosmic-ray: mutmut works in a ``mutants/`` copy and switches mutants at run time
+(one trampolined copy, a forked worker per mutant), so no file is ever mutated in place and a mutant
+costs only the tests that reach its function; cosmic-ray rewrites the file in place and starts a
+fresh test process per mutant (numpy and the SDKs re-imported each time), several times slower here.
+
 Settings, and why:
 - ``MODULES`` maps each module to the tests that exercise it, so a run is quick; mutmut then runs, for
   each mutant, only the selected tests that reach the mutated function.
