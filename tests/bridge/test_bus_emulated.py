@@ -176,7 +176,8 @@ def test_bench_tool_reports_bytes_equal_to_the_minimum():
     finally:
         sys.path.pop(0)
     out = []
-    code = bench_bridge.main(["--servos", "4", "--cycles", "10", "--in-process", "--json"], out=out.append)
+    # the emulator in its own process, as a user runs the tool: no thread of an earlier test competes
+    code = bench_bridge.main(["--servos", "4", "--cycles", "10", "--json"], out=out.append)
     result = json.loads(out[0])
     assert code == 0 and result["servos"] == 4
     assert [r["protocol"] for r in result["results"]] == list(bench_bridge.PROTOCOLS)
