@@ -15,6 +15,8 @@ PTY_TIMED = (
     "tests/bridge/test_bus_emulated.py",
     "tests/bridge/test_bus_sdk.py",
     "tests/bridge/test_cli_drive.py",
+    "tests/bridge/test_cli_outputs_options.py",
+    "tests/bridge/test_safety_mutants.py",
 )
 
 
