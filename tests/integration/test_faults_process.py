@@ -16,10 +16,10 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+from runs import wait_for_rows
 
 from bridge.cli import main
 from bridge.emulator import Emulator
@@ -39,20 +39,6 @@ def start_drive(port: str, log: Path, *extra: str) -> subprocess.Popen:
         stderr=subprocess.PIPE,
         text=True,
     )
-
-
-def wait_for_rows(log: Path, rows: int, proc: subprocess.Popen, timeout: float = 30.0) -> None:
-    """Until the log has ``rows`` data rows (the drive is under way)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if log.exists() and log.read_text().count("\n") > rows:
-            return
-        if proc.poll() is not None:
-            out, err = proc.communicate()
-            pytest.fail(f"drive ended early ({proc.returncode}): {out}\n{err}")
-        time.sleep(0.02)
-    proc.kill()
-    pytest.fail("the drive did not get under way")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

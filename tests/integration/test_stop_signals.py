@@ -10,10 +10,10 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+from runs import wait_for_rows
 
 from bridge.cli import main
 from bridge.emulator import Emulator
@@ -36,19 +36,6 @@ def graspbridge(*args: str, **kw) -> subprocess.Popen:
         text=True,
         **kw,
     )
-
-
-def wait_for_rows(log: Path, rows: int, proc: subprocess.Popen, timeout: float = 30.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if log.exists() and log.read_text().count("\n") > rows:
-            return
-        if proc.poll() is not None:
-            out, err = proc.communicate()
-            pytest.fail(f"ended early ({proc.returncode}): {out}\n{err}")
-        time.sleep(0.02)
-    proc.kill()
-    pytest.fail("the run did not get under way")
 
 
 def stop_with(proc: subprocess.Popen, sig: int) -> str:
