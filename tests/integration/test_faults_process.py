@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from runs import wait_for_rows
+from process_helpers import wait_for_rows
 
 from bridge.cli import main
 from bridge.emulator import Emulator
