@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import errno
 import os
+import select
+import time
 from collections.abc import Callable
 
 from bridge.errors import PortError
@@ -47,6 +49,7 @@ def port_error(port: str, err: BaseException) -> PortError:
 
 
 _READ_CHUNK = 4096
+_WAIT_S = 0.002  # longest single wait for input inside the SDK's receive loop (it re-checks its timer)
 
 
 class UrlPort:
@@ -146,13 +149,43 @@ class UrlPort:
         # has arrived into a small buffer saves most of those system calls. The SDK still gets at
         # most ``length`` bytes per call, so its framing is unchanged.
         if len(self._rx) < length:
-            chunk = self.ser.read(max(length - len(self._rx), _READ_CHUNK))
-            self.bytes_read += len(chunk)
-            if self._tx and chunk:
-                self._compare_echo(chunk)
+            chunk = self._read_available(length)
+            if not chunk and self._await_input():
+                chunk = self._read_available(length)
             self._rx += chunk
         data, self._rx = self._rx[:length], self._rx[length:]
         return data
+
+    def _read_available(self, length: int) -> bytes:
+        chunk = self.ser.read(max(length - len(self._rx), _READ_CHUNK))
+        self.bytes_read += len(chunk)
+        if self._tx and chunk:
+            self._compare_echo(chunk)
+        return chunk
+
+    def _await_input(self) -> bool:
+        """Block until a byte arrives, for at most ``_WAIT_S`` and never past the reply timer.
+
+        The SDKs' receive loops spin on ``readPort`` until the reply timer runs out. Spinning keeps
+        a core busy for every reply and holds Python's GIL, so any other thread of the program (a
+        simulation, a logger, an emulator in the same process) gets it back only at the interpreter's
+        forced switches, 5 ms apart -- each reply then waits in 5 ms steps for the thread that
+        writes or serves it. Waiting in ``select`` releases the GIL and returns the moment a byte is
+        readable, so no reply comes later than it would with the spin. Returns whether it waited (a
+        port without a file descriptor, such as ``loop://``, is polled as the SDK does)."""
+        left_s = (self.packet_timeout - self.getTimeSinceStart()) / 1000.0
+        if left_s <= 0.0:
+            return False
+        try:
+            fd = self.ser.fileno()
+        except (AttributeError, NotImplementedError, OSError, ValueError):
+            time.sleep(0)  # at least let another thread run
+            return False
+        try:
+            readable, _, _ = select.select([fd], [], [], min(left_s, _WAIT_S))
+        except (OSError, ValueError):
+            return False  # a closed or vanished port: the read that follows reports it
+        return bool(readable)
 
     def setPacketTimeout(self, packet_length):  # noqa: N802
         if self.fixed_timeout_ms is not None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import pty
 import select
+import time
 import tty
 
 import pytest
@@ -127,6 +128,22 @@ def test_reads_without_an_answer_are_not_fresh(wire):
         assert not r.ok and r.value is None and r.attempts == 2 and "reply" in r.error
         assert bus.stats.retries == 1 and bus.stats.read_failures[1] == 1
     assert read_master()  # the requests did go out
+
+
+@pytest.mark.parametrize("protocol", ["dynamixel2", "feetech-sts"])
+def test_waiting_for_a_reply_sleeps_instead_of_spinning(wire, protocol):
+    """The SDKs' receive loops poll the port until their timer runs out; ours waits in select, so a
+    reply wait costs no CPU and leaves Python's GIL to the program's other threads (a spinning
+    reader hands it over only every 5 ms, which made replies from a thread in the same process --
+    the emulator in the tests -- miss their timeout)."""
+    path, _ = wire
+    model = "xl330-m288" if protocol == "dynamixel2" else "sts3215"
+    with create_bus(protocol, path, 1_000_000, {1: model}, timeout_s=0.06, retries=0) as bus:
+        wall, cpu = time.perf_counter(), time.thread_time()
+        assert not bus.read_positions()[1].ok
+        wall, cpu = time.perf_counter() - wall, time.thread_time() - cpu
+    assert wall >= 0.06
+    assert cpu < 0.25 * wall, f"{cpu * 1e3:.1f} ms of CPU in a {wall * 1e3:.1f} ms wait"
 
 
 @pytest.mark.parametrize("protocol", ["dynamixel2", "dynamixel1", "feetech-sts", "feetech-scs"])
