@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +55,18 @@ class HandGeometry:
     joint_min: np.ndarray  # (19,) rad
     joint_max: np.ndarray  # (19,) rad
     joint_rest: np.ndarray  # (19,) rad, the open pose
+
+    @cached_property
+    def sphere_radius(self) -> tuple[float, ...]:
+        """The 15 hand spheres' radii (m): the palm, then the real phalanges in particle order."""
+        return (self.palm_radius, *self.radius[self.valid].tolist())
+
+    @cached_property
+    def extent(self) -> float:
+        """How far a phalanx can be from the palm centre (m): knuckle distance + finger length + its
+        radius, for the farthest finger."""
+        reach = np.linalg.norm(self.base, axis=1) + self.length.sum(axis=1) + self.radius.max(axis=1)
+        return float(np.max(reach))
 
 
 _FINGER_KEYS = ("base", "base_rotation", *PHALANGES)

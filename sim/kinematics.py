@@ -208,9 +208,10 @@ def matrix_to_euler(rot) -> np.ndarray:
 
 
 def _fk(model, palm_pos, palm_rot, finger_q) -> tuple[np.ndarray, np.ndarray]:
-    palm = np.ascontiguousarray(np.broadcast_to(palm_pos, (model.batch, 3)), dtype=float)
-    rot = np.ascontiguousarray(np.broadcast_to(palm_rot, (model.batch, 3, 3)), dtype=float)
-    fq = np.ascontiguousarray(finger_q, dtype=float)
+    # writable C copies: the step's own argument types, so no second compile of the chain for them
+    palm = np.array(np.broadcast_to(palm_pos, (model.batch, 3)), dtype=float, order="C")
+    rot = np.array(np.broadcast_to(palm_rot, (model.batch, 3, 3)), dtype=float, order="C")
+    fq = np.array(finger_q, dtype=float, order="C")
     out, local = np.empty((model.batch, N_HAND, 3)), np.empty((model.batch, N_HAND, 3))
     _fk_batch(model.par, palm, rot, fq, out, local, np.empty((CHAIN_ROWS, 3)))
     return out, local

@@ -57,15 +57,6 @@ class Param:
     value: Callable[[Scenario, HandGeometry], Any]
 
 
-def _hand_radius(sc: Scenario, g: HandGeometry) -> np.ndarray:
-    return np.concatenate([[g.palm_radius], g.radius[g.valid]])
-
-
-def _extent(g: HandGeometry) -> float:
-    """How far a phalanx can be from the palm centre: knuckle distance + finger length + its radius."""
-    return float(np.max(np.linalg.norm(g.base, axis=1) + g.length.sum(axis=1) + g.radius.max(axis=1)))
-
-
 def _opt3(v) -> tuple[float, float, float]:
     return tuple(v) if v is not None else (np.nan,) * 3
 
@@ -82,11 +73,11 @@ PARAMS: tuple[Param, ...] = (
     Param("mass", (_N,), "f8", "kg", "palm = hand.palm_mass, phalanges = geometry phalanx_mass, object",
           lambda sc, g: [sc.hand.palm_mass, *[g.phalanx_mass] * (_H - 1), sc.object.mass]),
     Param("radius", (_N,), "f8", "m", "sphere radii",
-          lambda sc, g: [*_hand_radius(sc, g), sc.object.radius]),
+          lambda sc, g: [*g.sphere_radius, sc.object.radius]),
     Param("eps", (_H,), "f8", "m", "contact gap of each hand particle: epsilon.palm, epsilon.finger",
           lambda sc, g: [sc.epsilon.palm, *[sc.epsilon.finger] * (_H - 1)]),
     Param("reach", (_H,), "f8", "m", "r_i + r_o: centre distance at which hand particle i touches",
-          lambda sc, g: _hand_radius(sc, g) + sc.object.radius),
+          lambda sc, g: [r + sc.object.radius for r in g.sphere_radius]),
     Param("palm_mass", (), "f8", "kg", "m_h, the palm (the paper's 1)", lambda sc, g: sc.hand.palm_mass),
     Param("object_mass", (), "f8", "kg", "m_o", lambda sc, g: sc.object.mass),
     Param("object_radius", (), "f8", "m", "r_o", lambda sc, g: sc.object.radius),
@@ -111,7 +102,7 @@ PARAMS: tuple[Param, ...] = (
           lambda sc, g: sc.hand.start_rotation),
     Param("object_start", (3,), "f8", "m", "object centre at t = 0", lambda sc, g: sc.object.position),
     Param("speed_bound", (), "f8", "m/s", "bound on a phalanx's speed relative to the palm centre",
-          lambda sc, g: (sc.hand.finger_rate + sc.hand.aim_rate) * _extent(g)),
+          lambda sc, g: (sc.hand.finger_rate + sc.hand.aim_rate) * g.extent),
     # the ground
     Param("ground_paper", (), "?", "", "ground: paper (spring off at first hand contact)",
           lambda sc, g: sc.ground == "paper"),

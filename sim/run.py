@@ -17,14 +17,19 @@ Memory: ``simulate`` does not touch the process's allocator; a caller running bi
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
 from . import metrics
-from .infra.jit import copy1, copy2, jit
+from .infra.jit import compile_level, copy1, copy2, jit
 from .metrics import ACC_DTYPE, Metrics
 from .model import Model, build_model
 from .names import JOINTS, PARTICLES
@@ -83,12 +88,12 @@ def _run(par, s, n, acc, k0, k1, w, rec, record):
         p, a = par[b], acc[b]
         x, y = s, n
         for k in range(k0, k1):
-            if k < p.steps and a.diverged_at < 0:
+            live = k < p.steps and a.diverged_at < 0
+            if live:
                 scenario_step(p, x, y, b, w)
-                if not metrics.update(a, p, x, y, b, k + 1):
-                    copy_scenario(x, y, b)  # left physics: it stops at its last sound state
-            else:
-                copy_scenario(x, y, b)
+                live = metrics.update(a, p, x, y, b, k + 1)
+            if not live:  # finished, or it left physics: it stops at its last sound state
+                copy_scenario(x, y, b)  # (one call site: each one is inlined, and compiled, anew)
             if record:
                 _record(rec, k - k0, y, b)
             x, y = y, x
@@ -202,12 +207,73 @@ def needs_compile() -> bool:
 
 
 def compile_simulation() -> float:
-    """Compile (or load) everything a run needs, now; returns the seconds it took."""
-    import time
+    """Compile (or load) everything a run needs, now; returns the seconds it took.
 
+    numba compiles one function at a time in a process. Where the cache is empty and a second core
+    is free, a helper process compiles the entry points other than the run loop (the start, the
+    metrics, the kinematics used by the model) while this one compiles the run loop, the biggest;
+    both write the same cache, and this process then loads the helper's part. If the helper fails,
+    this process compiles what is missing itself."""
+    start = time.perf_counter()
+    with compile_level():
+        helper = _compile_helper() if needs_compile() and _free_cores() > 1 else None
+        try:
+            sc = _warm_up_scenario()
+            if helper is not None:
+                _compile_run_loop(build_model(sc))
+                try:
+                    helper.wait(timeout=_HELPER_TIMEOUT_S)
+                except subprocess.TimeoutExpired:
+                    pass  # it is killed below; what it did not cache is compiled here
+            simulate(sc, record=True)
+        finally:
+            if helper is not None and helper.poll() is None:
+                helper.kill()
+                helper.wait()
+    return time.perf_counter() - start
+
+
+_HELPER_TIMEOUT_S = 120.0
+
+
+def compile_all_but_the_run_loop() -> None:
+    """The helper's part of :func:`compile_simulation` (run in its own process)."""
+    with compile_level():
+        Simulation(build_model(_warm_up_scenario())).metrics()
+
+
+def _warm_up_scenario() -> Scenario:
     from .scenario import load_scenario, with_overrides
 
-    start = time.perf_counter()
-    sc = with_overrides(load_scenario("default"), {"duration": 0.02})
-    simulate(sc, record=True)
-    return time.perf_counter() - start
+    return with_overrides(load_scenario("default"), {"duration": 0.02})
+
+
+def _compile_run_loop(model: Model) -> None:
+    """Compile ``_run`` alone: zero steps over placeholder states (nothing else is called)."""
+    s, n = new_state(model.batch), new_state(model.batch)
+    acc = np.zeros(model.batch, dtype=ACC_DTYPE).view(np.recarray)
+    _run(model.par, s, n, acc, 0, 0, new_scratch(), new_trajectory(0, model.batch), False)
+
+
+def _free_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not Linux
+        return os.cpu_count() or 1
+
+
+def _compile_helper() -> subprocess.Popen | None:
+    """Start the helper process, or None if it cannot start (this process then compiles it all)."""
+    root = str(Path(__file__).resolve().parent.parent)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (root, os.environ.get("PYTHONPATH")))))
+    code = "from sim.run import compile_all_but_the_run_loop as f; f()"
+    try:
+        return subprocess.Popen(
+            [sys.executable, "-c", code],
+            env=env,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    except OSError:
+        return None

@@ -123,15 +123,17 @@ def copy_scenario(s, n, b):
 def start_scenario(p, s, b, chain):
     """Scenario ``b`` of ``s`` at t = 0: the palm at its start pose, fingers at rest, everything at rest."""
     s.t[b], s.phase[b], s.inst[b], s.ground_on[b], s.lift_start[b] = 0.0, APPROACH, True, True, np.nan
-    euler_into(p.start_euler[0], p.start_euler[1], p.start_euler[2], s.rot[b])
-    finger_local(p, p.joint_rest, s.local[b], chain)
-    to_world(p.start_pos, s.rot[b], s.local[b], s.pos[b])
     for d in range(3):
         s.pos[b, OBJECT_INDEX, d] = p.object_start[d]
         s.q[b, d] = p.start_pos[d]
+        s.q[b, 3 + d] = p.start_euler[d]
         s.arm_target[b, d] = np.nan
-    copy1(s.q[b, 3:FINGER_Q0], p.start_euler)
-    copy1(s.q[b, FINGER_Q0:], p.joint_rest)
+    for j in range(s.q.shape[1] - FINGER_Q0):
+        s.q[b, FINGER_Q0 + j] = p.joint_rest[j]
+    # the hand is placed from the joint vector just written (the step's own argument types: one compile)
+    euler_into(p.start_euler[0], p.start_euler[1], p.start_euler[2], s.rot[b])
+    finger_local(p, s.q[b, FINGER_Q0:], s.local[b], chain)
+    to_world(s.q[b, 0:3], s.rot[b], s.local[b], s.pos[b])
     for i in range(N_PARTICLES):
         for d in range(3):
             s.vel[b, i, d], s.force[b, i, d], s.stored_force[b, i, d] = 0.0, 0.0, 0.0

@@ -29,7 +29,7 @@ def pytest_collection_modifyitems(config, items) -> None:
 def pytest_sessionstart(session) -> None:
     """Compile (or load) the simulation once, in this process, before any test runs.
 
-    On a fresh clone numba compiles it (about 20 s) and caches it beside the source; without this,
+    On a fresh clone numba compiles it (about 15 s) and caches it beside the source; without this,
     the first test to simulate would pay that inside its own timeouts, possibly in a subprocess (a
     drive killed by a signal, say) that several tests start at once.
     """

@@ -49,7 +49,7 @@ import numba  # noqa: E402
 
 from sim.infra.memory import keep_freed_memory  # noqa: E402
 from sim.model import build_model  # noqa: E402
-from sim.run import Simulation  # noqa: E402
+from sim.run import Simulation, compile_simulation  # noqa: E402
 from sim.scenario import load_scenario, with_overrides  # noqa: E402
 from sim.state import copy_scenario, new_state  # noqa: E402
 from sim.step import new_scratch, scenario_step  # noqa: E402
@@ -158,11 +158,12 @@ def main(argv: list[str] | None = None, out: Callable[[str], None] = print) -> i
     single = _batch_scenarios(args.duration, 1)
     batch = _batch_scenarios(args.duration, args.batch)
     t0 = time.perf_counter()
-    _split(single)  # warm-up: loads (or compiles) the cached code, compiles _steps_only
+    compile_simulation()  # warm-up: loads the cached code, or compiles it as a first run does
+    _split(single)  # and compiles _steps_only
     warmup = time.perf_counter() - t0
     steps = single[0].steps
     one = _median_split(single, args.repeat)
-    many = _median_split(batch, max(1, args.repeat // 2))
+    many = _median_split(batch, args.repeat)
     batch_steps = max(sc.steps for sc in batch)
     result: dict = {
         "steps": steps,

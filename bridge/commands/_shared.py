@@ -63,7 +63,7 @@ def prepare_simulation() -> None:
 
     if needs_compile():
         print(
-            "graspbridge: compiling the simulation (first run on this machine, about 20 s; cached after)",
+            "graspbridge: compiling the simulation (first run on this machine, about 15 s; cached after)",
             file=sys.stderr,
             flush=True,
         )

@@ -12,6 +12,9 @@ of failing to import (``NUMBA_CACHE_DIR`` moves the cache).
 from __future__ import annotations
 
 import hashlib
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numba
@@ -52,6 +55,26 @@ def refresh_cache(root: Path = _SIM) -> bool:
 
 
 refresh_cache()
+
+
+# LLVM optimisation level of the simulation's first compile. Measured with tools/bench_sim.py: level 1
+# compiles about 2 s (12 %) faster than numba's default 3 and runs as fast (the step is scalar,
+# branchy code that level 3's vectorisers do not help); level 0 runs 10x slower.
+COMPILE_OPT = "1"
+
+
+@contextmanager
+def compile_level() -> Iterator[None]:
+    """Compile at ``COMPILE_OPT`` inside (numba re-reads ``NUMBA_OPT`` at every compile); a
+    ``NUMBA_OPT`` the user set wins. What is compiled inside is cached at that level."""
+    if "NUMBA_OPT" in os.environ:
+        yield
+        return
+    os.environ["NUMBA_OPT"] = COMPILE_OPT
+    try:
+        yield
+    finally:
+        os.environ.pop("NUMBA_OPT", None)
 
 
 def jit(fn=None, *, inline: bool = False):

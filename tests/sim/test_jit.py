@@ -67,3 +67,29 @@ def test_without_a_writable_cache_the_functions_still_compile(monkeypatch):
 
     compiled = jit_module.jit(twice)
     assert compiled(1.5) == 3.0 and compiled.signatures
+
+
+def _in_fresh_process(code: str, cache: str) -> str:
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    env.pop("NUMBA_DISABLE_JIT", None)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip()
+
+
+_CACHED = (
+    "import json, sim.run as r;"
+    "print(json.dumps({f.py_func.__name__: bool(f._cache._cache_file._load_index())"
+    " for f in r._entry_points()}))"
+)
+
+
+def test_a_first_compile_is_split_with_a_helper_and_leaves_everything_cached(tmp_path):
+    """compile_simulation's helper process compiles every entry point but the run loop (which this
+    process compiles meanwhile); after compile_simulation a new process finds everything cached."""
+    cache = str(tmp_path)
+    _in_fresh_process("from sim.run import compile_all_but_the_run_loop as f; f()", cache)
+    cached = json.loads(_in_fresh_process(_CACHED, cache))
+    assert cached.pop("_run") is False and all(cached.values()), cached
+    _in_fresh_process("from sim.run import compile_simulation; compile_simulation()", cache)
+    assert _in_fresh_process("from sim.run import needs_compile; print(needs_compile())", cache) == "False"
