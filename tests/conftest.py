@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import sys
+
 import pytest
 
 # Tests that drive the emulator over a pseudo-terminal and time its replies. The emulator answers from
-# a thread, and now and then (more often on a loaded machine) it misses a reply deadline: an SDK
-# timeout, an unanswered ping, a reply counted a cycle late. Such a test is re-run at most twice; one
-# that fails three times running fails the suite. The cause is open (README, "Known flake").
+# a thread of the test process; a client that polls the port holding the GIL (the vendor SDKs' receive
+# loops do; graspbridge's buses wait in select instead) left that thread to CPython's forced switches,
+# 5 ms apart, once per blocking call it made, so a reply could miss its deadline: an SDK timeout, an
+# unanswered ping, a reply counted a cycle late. pytest_configure shortens the switch interval, which
+# bounds that wait at 0.5 ms; these tests are still re-run at most twice, and one that fails three
+# times running fails the suite (README, "Known flake").
 PTY_TIMED = (
     "tests/emulator/",
     "tests/integration/",
@@ -18,6 +23,13 @@ PTY_TIMED = (
     "tests/bridge/test_cli_outputs_options.py",
     "tests/bridge/test_safety_mutants.py",
 )
+
+
+SWITCH_INTERVAL_S = 0.0005
+
+
+def pytest_configure(config) -> None:
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
 
 
 def pytest_collection_modifyitems(config, items) -> None:
