@@ -12,7 +12,7 @@ import pytest
 # 5 ms apart, once per blocking call it made, so a reply could miss its deadline: an SDK timeout, an
 # unanswered ping, a reply counted a cycle late. pytest_configure shortens the switch interval, which
 # bounds that wait at 0.5 ms; these tests are still re-run at most twice, and one that fails three
-# times running fails the suite (README, "Known flake").
+# times running fails the suite (README, "Emulator timing in the tests").
 PTY_TIMED = (
     "tests/emulator/",
     "tests/integration/",
