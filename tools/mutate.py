@@ -88,8 +88,9 @@ MODULES: dict[str, tuple[str, ...]] = {
         "tests/bridge/test_handfile_sim.py",
         "tests/bridge/test_jointmap.py",
         "tests/bridge/test_safety_mutants.py",
+        "tests/bridge/test_handfile_mutants.py",
     ),
-    "bridge/calibration.py": ("tests/bridge/test_calibration.py",),
+    "bridge/calibration.py": ("tests/bridge/test_calibration.py", "tests/bridge/test_calibration_mutants.py"),
     # the simulation's step (issue 16's physics part) goes here when its rewrite lands, e.g.
     # "sim/forces.py": ("tests/sim/test_forces.py",),
 }
