@@ -108,6 +108,8 @@ def test_load_hand_keeps_the_path_and_the_sha256_of_the_bytes(tmp_path):
     hand = load_hand(path)
     assert hand.path == str(path) and hand.name == "my_hand"
     assert hand.sha256 == hashlib.sha256(raw).hexdigest()
+    path.write_bytes(b"\xef\xbb\xbf" + raw)  # a byte-order mark: the text loses it, the sha256 does not
+    assert load_hand(path).sha256 == hashlib.sha256(b"\xef\xbb\xbf" + raw).hexdigest()
     bad = tmp_path / "bad.yaml"
     bad.write_bytes(b"name: x\n\xff\n")
     with pytest.raises(HandFileError) as info:
