@@ -9,7 +9,9 @@ Everything is validated at once and reported with ``file:line: key: problem``.
 
 from __future__ import annotations
 
+import functools
 import math
+import os
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -348,7 +350,14 @@ def with_overrides(scenario: Scenario, values: Mapping[str, Any], where: str = "
 
 def _palm_radius(geometry: str) -> float | None:
     """The palm sphere's radius from the hand geometry, or None if the file cannot be read (building
-    the model reports that, at its file:line)."""
+    the model reports that, at its file:line). Remembered per name and working directory: a sweep
+    builds thousands of scenarios of one hand, and finding and checking the file was a third of a
+    sweep chunk's time (the model still reads the file itself, by path and modification time)."""
+    return _palm_radius_in(geometry, os.getcwd())
+
+
+@functools.lru_cache(maxsize=64)
+def _palm_radius_in(geometry: str, cwd: str) -> float | None:
     from .geometry import load_geometry
 
     try:
