@@ -4,8 +4,9 @@ into a CSV of metrics, and a pass rate.
 The grid is never materialised: ``sim.sweep`` cuts it into chunks of ``--chunk`` points, each run as
 one batch on a worker, and the rows are written in grid order as chunks finish (flushed, at most a
 few chunks buffered), so memory is bounded by the chunk and a stopped sweep (Ctrl-C, or any
-signal of ``bridge.guard.STOP_SIGNALS``) leaves a CSV of complete rows. Everything a user can get
-wrong (the grid, the options, the output path) is checked before any scenario runs.
+signal of ``SWEEP_STOP_SIGNALS``: the drive's list but SIGPIPE) leaves a CSV of complete rows.
+Everything a user can get wrong (the grid, the options, the output path) is checked before any
+scenario runs.
 """
 
 from __future__ import annotations
@@ -182,8 +183,14 @@ def check_keys(base, grid) -> None:
 # --- stopping -----------------------------------------------------------------------------------------
 
 
+# SIGPIPE stays ignored, as Python sets it: a sweep holds no torque, and the pipe a SIGPIPE would come
+# from is a pool worker's that died mid-chunk -- a write to it must fail as an error, which the pool
+# turns into BrokenProcessPool (and the sweep into a fresh pool), not stop the sweep (exit 141).
+SWEEP_STOP_SIGNALS = tuple(sig for sig in STOP_SIGNALS if sig != getattr(signal, "SIGPIPE", None))
+
+
 class _StopSignals:
-    """While active (main thread only), every signal of ``bridge.guard.STOP_SIGNALS`` raises
+    """While active (main thread only), every signal of ``SWEEP_STOP_SIGNALS`` raises
     ``StopRequested`` — except inside
     ``critical()`` (a chunk's rows being written), where the signal is held until the write is done,
     so the CSV always ends on a complete row."""
@@ -202,7 +209,7 @@ class _StopSignals:
 
     def __enter__(self) -> _StopSignals:
         if threading.current_thread() is threading.main_thread():
-            for sig in STOP_SIGNALS:
+            for sig in SWEEP_STOP_SIGNALS:
                 self._previous[sig] = signal.signal(sig, self._handler)
         return self
 

@@ -384,3 +384,18 @@ def test_a_dask_worker_killed_while_it_holds_a_chunk_loses_no_rows(tmp_path, cap
             os.kill(killed["pid"], 0)
     finally:
         observer.close()
+
+
+def test_a_sweep_leaves_sigpipe_ignored_so_a_dead_workers_pipe_is_an_error_not_a_stop():
+    """A write to the pipe of a pool worker that died raises SIGPIPE; handled as a stop it ended the
+    sweep with exit 141 instead of letting the pool be replaced (seen in a loaded full test run)."""
+    from bridge.commands.sweep import SWEEP_STOP_SIGNALS, _StopSignals
+    from bridge.guard import STOP_SIGNALS
+
+    assert signal.SIGPIPE in STOP_SIGNALS and signal.SIGPIPE not in SWEEP_STOP_SIGNALS
+    assert set(STOP_SIGNALS) - set(SWEEP_STOP_SIGNALS) == {signal.SIGPIPE}
+    before = signal.getsignal(signal.SIGPIPE)
+    with _StopSignals():
+        assert signal.getsignal(signal.SIGPIPE) == signal.SIG_IGN
+        assert signal.getsignal(signal.SIGTERM) not in (signal.SIG_DFL, signal.SIG_IGN)
+    assert signal.getsignal(signal.SIGPIPE) == before
