@@ -58,10 +58,6 @@ class Retargeted:
     q: np.ndarray
     clamped: np.ndarray  # (F, 19) bool, names.FINGER_JOINTS order
 
-    @property
-    def joints(self) -> tuple[str, ...]:
-        return JOINTS
-
 
 def palm_frames(landmarks: np.ndarray) -> np.ndarray:
     """``(F, 3, 3)`` palm rotations (columns: the palm's x, y, z axes in the landmarks' frame) from
