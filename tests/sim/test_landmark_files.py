@@ -129,3 +129,24 @@ def test_an_unknown_suffix_names_the_types_read(tmp_path):
     (tmp_path / "hand.bvh").write_text("HIERARCHY\n")
     with pytest.raises(ConfigError, match=r"unknown landmark file type '.bvh'; use .json, .jsonl or .csv"):
         read_landmarks(tmp_path / "hand.bvh")
+
+
+def test_the_shipped_recordings_hold_the_simulated_grasp_they_were_made_from():
+    """config/motion/ (tools/make_recordings.py): the landmark recording of another hand, with noise
+    and a lost hand, and the joint CSV of the same grasp, agree."""
+    from sim.infra.paths import config_dir
+    from sim.motion.jointcsv import read_joint_csv
+
+    joints = read_joint_csv(config_dir() / "motion" / "grasp_joints.csv")
+    track = read_landmarks(config_dir() / "motion" / "grasp_landmarks.json")
+    assert (~track.has_hand).sum() == 6 and track.t[-1] == pytest.approx(joints.t[-1])
+    got = joints_from_landmarks(track, GEOMETRY, dt=1 / 30)
+    (lost_from, lost_to), *_ = {(a, b) for _, a, b in got.gaps}  # the 0.2 s without a hand, held
+    assert lost_to - lost_from == pytest.approx(7 / 30, abs=1e-3)  # times written to 0.1 ms
+    seen = (got.t <= lost_from) | (got.t >= lost_to)
+    truth = np.column_stack([np.interp(got.t, joints.t, joints.q[:, j]) for j in range(25)])
+    rms = np.sqrt(np.mean(np.degrees(got.values[seen, 3:] - truth[seen, 3:]) ** 2, axis=0))
+    # 30 Hz frames average half the noise that 60 Hz do: the 20 mm pinky distal is the worst (6.3 deg)
+    assert rms.max() < 8.0 and np.median(rms) < 3.0, rms
+    curled = truth[:, FINGER_Q0 + 3] > 0.5  # index_proximal_x: the fingers closed on the ball
+    assert curled.any() and (got.values[curled, FINGER_Q0 + 3] > 0.3).all()

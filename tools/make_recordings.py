@@ -1,0 +1,99 @@
+#!/usr/bin/env python3
+"""Write the shipped motion recordings (``config/motion/``) from a simulated grasp, reproducibly.
+
+    .venv/bin/python tools/make_recordings.py [--check]
+
+The default scenario's planned grasp (reach, close on the ball, lift, carry) is simulated and its 25
+joints are taken at a webcam's 30 Hz. From them:
+
+- ``grasp_landmarks.json``: MediaPipe-style world landmarks of a *different* hand (bones and knuckles
+  x1.1, knuckles spread x1.05: hands differ) in the layout of ``sim.motion.landmark_files``, with 2 mm
+  of Gaussian noise on every point and 6 frames without a hand (the tracker losing it for 0.2 s);
+- ``grasp_joints.csv``: the same joints as a joint CSV (``t`` and the 25 joint names) at 30 Hz.
+
+The noise is seeded, so the files are the same bytes on every run; ``--check`` compares instead of
+writing (exit 1 if a file differs or is missing).
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from sim.geometry import load_geometry  # noqa: E402
+from sim.motion.synthetic import landmarks_from_q, scaled_hand  # noqa: E402
+from sim.names import JOINTS  # noqa: E402
+from sim.run import simulate  # noqa: E402
+from sim.scenario import load_scenario  # noqa: E402
+
+OUT = ROOT / "config" / "motion"
+RATE = 30.0
+NOISE_M = 0.002
+LOST = range(60, 66)  # frames without a hand: 2.0-2.2 s, while the fingers close
+SEED = 9
+
+
+def recorded_joints() -> tuple[np.ndarray, np.ndarray]:
+    """(t, q) of the default grasp at RATE: the simulated run's joints interpolated at the frames."""
+    traj = simulate(load_scenario("default"), record=True).trajectory
+    steps_t, steps_q = traj.t[:, 0], traj.q[:, 0]
+    t = np.arange(0.0, steps_t[-1] + 1e-9, 1.0 / RATE)
+    return t, np.column_stack([np.interp(t, steps_t, steps_q[:, j]) for j in range(steps_q.shape[1])])
+
+
+def landmark_json(t: np.ndarray, q: np.ndarray) -> str:
+    hand = scaled_hand(load_geometry("human_right"), 1.1, spread=1.05)
+    lm = landmarks_from_q(q, hand)
+    lm = lm + np.random.default_rng(SEED).normal(0.0, NOISE_M, lm.shape)
+    frames = [
+        {"t": round(float(ti), 4), "world_landmarks": None if i in LOST else np.round(p, 5).tolist()}
+        for i, (ti, p) in enumerate(zip(t, lm, strict=True))
+    ]
+    doc = {
+        "source": "tools/make_recordings.py: the default scenario's grasp, a hand x1.1, 2 mm noise",
+        "handedness": "right",
+        "frames": frames,
+    }
+    return json.dumps(doc, separators=(",", ":")) + "\n"
+
+
+def joint_csv(t: np.ndarray, q: np.ndarray) -> str:
+    buf = io.StringIO()
+    buf.write(",".join(("t", *JOINTS)) + "\n")
+    for ti, row in zip(t, q, strict=True):
+        buf.write(",".join([f"{ti:.4f}", *(f"{v:.6f}" for v in row)]) + "\n")
+    return buf.getvalue()
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--check", action="store_true", help="compare with the shipped files, write nothing")
+    args = ap.parse_args(argv)
+    t, q = recorded_joints()
+    files = {"grasp_landmarks.json": landmark_json(t, q), "grasp_joints.csv": joint_csv(t, q)}
+    stale = []
+    for name, text in files.items():
+        path = OUT / name
+        if args.check:
+            if not path.is_file() or path.read_text() != text:
+                stale.append(name)
+            continue
+        OUT.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+        print(f"wrote {path.relative_to(ROOT)} ({len(text):,} bytes)")
+    if stale:
+        print(f"out of date: {', '.join(stale)} (run tools/make_recordings.py)")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
