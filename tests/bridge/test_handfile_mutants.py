@@ -239,3 +239,324 @@ def test_joint_limit_and_unmapped_problems_one_line_each():
         "hand.yaml:10: servos: must be a list of servos, got dict",
         "hand.yaml:11: xx: unknown key; expected one of: name, speed_limit, buses, joints, unmapped, servos",
     ]
+
+
+def test_every_broken_bus_is_reported_and_keeps_its_protocol_for_its_servos():
+    text = BASE.replace(
+        "feet: {protocol: feetech-sts, port: /dev/ttyUSB1, baud: 1000000}",
+        "v: {protocol: rs485}\n  u: {protocol: mock, baud: fast}\n  feet: {protocol: feetech-sts, port: ''}",
+    )
+    assert problems(text) == [
+        "hand.yaml:4: buses.v.protocol: unknown protocol 'rs485'; known: dynamixel1, dynamixel2, "
+        "feetech-sts, feetech-scs, mock",
+        "hand.yaml:5: buses.u.baud: baud must be a positive integer, got 'fast'",
+        "hand.yaml:6: buses.feet.port: must be a non-empty string, got ''",
+        "hand.yaml:6: buses.feet: missing required key 'baud'",
+    ]
+    # a broken bus still names itself and its protocol to the servos on it
+    text = BASE.replace(
+        "main: {protocol: dynamixel2, port: /dev/ttyUSB0, baud: 1000000}",
+        "main: {protocol: feetech-sts, port: ''}",
+    ).replace("feet: {", "other: {")
+    assert problems(text) == [
+        "hand.yaml:3: buses.main.port: must be a non-empty string, got ''",
+        "hand.yaml:3: buses.main: missing required key 'baud'",
+        "hand.yaml:12: servos.0.model: xl330-m288 speaks dynamixel2; bus 'main' is feetech-sts",
+        "hand.yaml:19: servos.1.model: xl330-m288 speaks dynamixel2; bus 'main' is feetech-sts",
+    ]
+
+
+def test_every_broken_joint_limit_is_reported():
+    text = BASE.replace(
+        "  index_proximal_x: [-0.3, 1.6]\n  index_proximal_y: [-0.35, 0.35]",
+        "  index_sideways: [0, 1]\n  index_proximal_x: 5\n  index_proximal_y: [x, 0.35]\n"
+        "  index_intermediate_x: [2, 1]",
+    )
+    assert problems(text) == [
+        "hand.yaml:7: joints.index_sideways: unknown joint 'index_sideways'",
+        "hand.yaml:8: joints.index_proximal_x: limits must be a list [lo, hi] (rad), got 5",
+        "hand.yaml:9: joints.index_proximal_y.0: must be a number, got 'x'",
+        "hand.yaml:10: joints.index_intermediate_x: inverted limits: lo 2.0 > hi 1.0",
+        "hand.yaml:10: joints.index_intermediate_x: limits for an unmapped joint are never used; "
+        "remove them or map index_intermediate_x",
+    ]
+    assert problems(BASE.replace("[-0.3, 1.6]", "[-0.3, x]")) == [
+        "hand.yaml:7: joints.index_proximal_x.1: must be a number, got 'x'"
+    ]
+    assert problems(BASE.replace("[-0.3, 1.6]", "[-3.2, 3.2]")) == [
+        "hand.yaml:7: joints.index_proximal_x: lo = -3.2 rad is outside [-π, π]",
+        "hand.yaml:7: joints.index_proximal_x: hi = 3.2 rad is outside [-π, π]",
+    ]
+
+
+def test_joint_limits_of_exactly_pi_and_a_fixed_joint_are_accepted():
+    text = BASE.replace("[-0.3, 1.6]", "[-3.141592653589793, 3.141592653589793]").replace(
+        "[-0.35, 0.35]", "[0.2, 0.2]"
+    )
+    assert dict(parse_hand(text, "hand.yaml").joint_limits) == {
+        "index_proximal_x": (-3.141592653589793, 3.141592653589793),
+        "index_proximal_y": (0.2, 0.2),
+    }
+
+
+def test_unmapped_must_be_a_list():
+    lines = problems(BASE.replace("unmapped: [palm,", "unmapped: 3\n#[palm,"))
+    assert lines[0] == "hand.yaml:9: unmapped: must be a list of joint or group names, got 3"
+    assert lines[1].startswith(
+        "hand.yaml:9: unmapped: joints neither mapped by a servo nor listed in 'unmapped': palm_tx, "
+    )
+    assert len(lines) == 2
+
+
+MOCK_BASE = BASE.replace("baud: 1000000}\nspeed", "baud: 1000000}\n  m: {protocol: mock}\nspeed")
+
+
+def _second_servo(sid, model: str, bus: str) -> str:
+    return MOCK_BASE.replace(
+        "  - id: 2\n    model: xl330-m288\n    bus: main",
+        f"  - id: {sid}\n    model: {model}\n    bus: {bus}",
+    )
+
+
+@pytest.mark.parametrize(
+    ("sid", "model", "bus", "expected"),
+    [
+        # on a mock bus the ID follows the model's protocol
+        (253, "xl330-m288", "m", ["hand.yaml:19: servos.1.id: ID 253 is not valid on dynamixel2 (0..252)"]),
+        (253, "sts3215", "m", []),
+        # on a real bus, the bus's protocol (even when the model cannot speak it)
+        (
+            253,
+            "sts3215",
+            "main",
+            [
+                "hand.yaml:19: servos.1.id: ID 253 is not valid on dynamixel2 (0..252)",
+                "hand.yaml:20: servos.1.model: sts3215 speaks feetech-sts; bus 'main' is dynamixel2",
+            ],
+        ),
+        # on an undefined bus, the model's protocol
+        (
+            253,
+            "xl330-m288",
+            "nobus",
+            [
+                "hand.yaml:19: servos.1.id: ID 253 is not valid on dynamixel2 (0..252)",
+                "hand.yaml:21: servos.1.bus: servo on an undefined bus 'nobus'; buses: main, feet, m",
+            ],
+        ),
+        (
+            253,
+            "xl330-m288",
+            "[main]",
+            [
+                "hand.yaml:19: servos.1.id: ID 253 is not valid on dynamixel2 (0..252)",
+                "hand.yaml:21: servos.1.bus: servo on an undefined bus ['main']; buses: main, feet, m",
+            ],
+        ),
+        # an unknown model on a mock bus: no protocol, no ID check
+        (
+            300,
+            "nope",
+            "m",
+            [
+                "hand.yaml:20: servos.1.model: unknown servo model 'nope'; known: xl330-m288, xm430-w350, "
+                "ax-12a, sts3215, scs0009"
+            ],
+        ),
+        ("x", "xl330-m288", "main", ["hand.yaml:19: servos.1.id: must be an integer, got 'x'"]),
+    ],
+)
+def test_the_id_range_follows_the_bus_protocol_or_else_the_model(sid, model, bus, expected):
+    text = _second_servo(sid, model, bus)
+    if not expected:
+        assert parse_hand(text, "hand.yaml").servos[1].id == sid
+    else:
+        assert problems(text) == expected
+
+
+def test_every_broken_servo_is_reported():
+    text = MOCK_BASE.replace("servos:\n  - id: 1", "servos:\n  - 7\n  - id: 1").replace(
+        "  - id: 2", "  - id: 1"
+    )
+    assert problems(text + "  - 8\n") == [
+        "hand.yaml:12: servos.0: must be a mapping, got int",
+        "hand.yaml:20: servos.2.id: duplicate servo ID 1 (first at hand.yaml:13)",
+        "hand.yaml:26: servos.3: must be a mapping, got int",
+    ]
+    assert problems(MOCK_BASE.split("servos:")[0] + "servos: []\n") == [
+        "hand.yaml:10: unmapped: joints neither mapped by a servo nor listed in 'unmapped': "
+        "index_proximal_x, index_proximal_y",
+        "hand.yaml:11: servos: no servos defined",
+    ]
+
+
+def test_unmapped_problems_name_the_entry_that_listed_the_joint():
+    assert problems(BASE.replace("unmapped: [palm,", "unmapped: [nope, palm,")) == [
+        "hand.yaml:9: unmapped.0: unknown joint 'nope' (a joint name or a group: palm, thumb, index, middle, "
+        "ring, pinky)"
+    ]
+    text = BASE.replace("unmapped: [palm,", "unmapped: [index, palm,").replace(
+        ", index_intermediate_x, index_distal_x]", "]"
+    )
+    assert problems(text) == [
+        "hand.yaml:9: unmapped.0: joint index_proximal_x is listed as unmapped but "
+        "servos.0.joints.index_proximal_x maps it",
+        "hand.yaml:9: unmapped.0: joint index_proximal_y is listed as unmapped but "
+        "servos.1.joints.index_proximal_y maps it",
+    ]
+
+
+def test_servo_fields_at_their_edges():
+    assert parse_hand(BASE.replace("  - id: 2", "  - id: 0"), "hand.yaml").ids == (1, 0)
+    assert problems(BASE.replace("name: index_flex", "name: ' '")) == [
+        "hand.yaml:14: servos.0.name: must be a non-empty string, got ' '"
+    ]
+    assert problems(BASE.replace("name: index_flex", "name: 5")) == [
+        "hand.yaml:14: servos.0.name: must be a non-empty string, got 5"
+    ]
+    assert problems(BASE.replace("load_threshold: 300", "speed_limit: 0")) == [
+        "hand.yaml:17: servos.0.speed_limit: must be > 0, got 0"
+    ]
+
+
+def test_a_missing_row_or_calibration_is_one_problem_not_two():
+    assert problems(BASE.replace("    joints: {index_proximal_x: 1.0}\n", "")) == [
+        "hand.yaml:11: servos.0: missing required key 'joints'"
+    ]
+    assert problems(BASE.replace(f"    {CAL1}\n", "")) == [
+        "hand.yaml:11: servos.0: missing required key 'calibration'"
+    ]
+
+
+def test_every_broken_entry_of_a_row_is_reported():
+    text = BASE.replace(
+        "{index_proximal_x: 1.0}",
+        "{index_sideways: 1.0, index_proximal_x: one, index_proximal_y: 0, ring_distal_x: 0}",
+    )
+    assert problems(text) == [
+        "hand.yaml:15: servos.0.joints.index_sideways: unknown joint 'index_sideways'",
+        "hand.yaml:15: servos.0.joints.index_proximal_x: must be a number, got 'one'",
+        "hand.yaml:15: servos.0.joints.index_proximal_y: ratio 0 maps nothing; remove the joint from this "
+        "servo",
+        "hand.yaml:15: servos.0.joints.ring_distal_x: ratio 0 maps nothing; remove the joint from this servo",
+    ]
+
+
+def test_every_broken_calibration_number_is_reported():
+    assert problems(BASE.replace(CAL1, "calibration: {direction: 2, min: 5000, max: 10}")) == [
+        "hand.yaml:16: servos.0.calibration: missing required key 'zero'",
+        "hand.yaml:16: servos.0.calibration.direction: must be 1 or -1, got 2",
+        "hand.yaml:16: servos.0.calibration.min: 5000 ticks is outside the xl330-m288 tick range 0..4095",
+    ]
+    assert problems(BASE.replace(CAL1, "calibration: {zero: x, direction: 1, min: 0, max: 5000}")) == [
+        "hand.yaml:16: servos.0.calibration.zero: must be an integer, got 'x'",
+        "hand.yaml:16: servos.0.calibration.max: 5000 ticks is outside the xl330-m288 tick range 0..4095",
+    ]
+    assert problems(BASE.replace(CAL1, "calibration: {zero: 5000, direction: 1, min: 0, max: 5000}")) == [
+        "hand.yaml:16: servos.0.calibration.zero: 5000 ticks is outside the xl330-m288 tick range 0..4095",
+        "hand.yaml:16: servos.0.calibration.max: 5000 ticks is outside the xl330-m288 tick range 0..4095",
+    ]
+    one_tick = parse_hand(
+        BASE.replace(CAL1, "calibration: {zero: 2048, direction: 1, min: 2048, max: 2048}"), "h.yaml"
+    )
+    assert (one_tick.servos[0].calibration.min, one_tick.servos[0].calibration.max) == (2048, 2048)
+
+
+def test_a_servo_with_a_problem_takes_no_part_in_the_cross_checks():
+    # servo 2 would duplicate servo 1's row (a coupling problem), but its own problem leaves it out
+    text = (
+        BASE.replace("{index_proximal_y: 1.0}", "{index_proximal_x: 2.0}")
+        .replace("offset: 0.1", "offset: 0.1\n    load_threshold: 0")
+        .replace("index_intermediate_x,", "index_intermediate_x, index_proximal_y,")
+        .replace("  index_proximal_y: [-0.35, 0.35]\n", "")
+    )
+    assert problems(text) == ["hand.yaml:22: servos.1.load_threshold: must be > 0, got 0"]
+
+
+THREE_HEAD = """\
+buses:
+  b: {protocol: mock}
+joints:
+  index_proximal_x: [0.0, 1.0]
+  index_proximal_y: [0.0, 1.0]
+  middle_proximal_x: [0.0, 1.0]
+unmapped: [palm, thumb, ring, pinky, index_intermediate_x, index_distal_x, middle_proximal_y,
+           middle_intermediate_x, middle_distal_x]
+servos:
+"""
+FIGHT = (
+    "they would fight over the same motion. A joint may be shared only by a coupled group with independent "
+    "rows (e.g. a differential pair)"
+)
+
+
+def _three(*rows: str) -> str:
+    cal = "calibration: {zero: 2048, direction: 1, min: 0, max: 4095}"
+    servos = "".join(
+        f"  - {{id: {i}, model: xl330-m288, bus: b, joints: {row}, {cal}}}\n" for i, row in enumerate(rows, 1)
+    )
+    return THREE_HEAD + servos
+
+
+def test_a_dependent_group_is_reported_alone_after_a_servo_of_its_own():
+    text = _three(
+        "{middle_proximal_x: 1}",
+        "{index_proximal_x: 1, index_proximal_y: 1}",
+        "{index_proximal_x: 2, index_proximal_y: 2}",
+    )
+    assert problems(text) == [
+        "hand.yaml:12: servos.2.joints: servos 2, 3 share joints index_proximal_x, index_proximal_y but "
+        f"their ratio rows are linearly dependent (rank 1 < 2 servos): {FIGHT}"
+    ]
+
+
+def test_a_dependent_group_of_three_is_reported_at_its_last_servo():
+    text = _three(
+        "{index_proximal_x: 1}", "{index_proximal_x: 1, index_proximal_y: 1}", "{index_proximal_y: 1}"
+    )
+    text = text.replace("  middle_proximal_x: [0.0, 1.0]\n", "").replace("ring,", "ring, middle_proximal_x,")
+    assert problems(text) == [
+        "hand.yaml:11: servos.2.joints: servos 1, 2, 3 share joints index_proximal_x, index_proximal_y but "
+        f"their ratio rows are linearly dependent (rank 2 < 3 servos): {FIGHT}"
+    ]
+
+
+def test_a_joint_missing_from_a_coupled_row_counts_as_ratio_0():
+    # rows [1, 1] and [0, 1]: independent
+    text = _three(
+        "{index_proximal_x: 1, index_proximal_y: 1}", "{index_proximal_y: 1}", "{middle_proximal_x: 1}"
+    )
+    assert parse_hand(text, "hand.yaml").ids == (1, 2, 3)
+
+
+def test_joints_left_out_without_an_unmapped_list_are_a_file_level_problem():
+    lines = problems(
+        BASE.replace(
+            "unmapped: [palm, thumb, middle, ring, pinky, index_intermediate_x, index_distal_x]\n", ""
+        )
+    )
+    assert len(lines) == 1
+    assert lines[0].startswith(
+        "hand.yaml: joints neither mapped by a servo nor listed in 'unmapped': palm_tx, "
+    )
+
+
+def test_the_name_path_and_sha256_of_parsed_text():
+    hand = parse_hand(BASE, "hands/h.yaml")
+    assert (hand.name, hand.path) == ("test", "hands/h.yaml")
+    assert hand.sha256 == hashlib.sha256(BASE.encode("utf-8")).hexdigest()
+    assert parse_hand(BASE, "x.yaml", sha256="abc").sha256 == "abc"
+    nameless = BASE.replace("name: test\n", "")
+    assert parse_hand(nameless, "hands/my_hand.yaml").name == "my_hand"
+    assert parse_hand(nameless, "").name == "hand"
+    assert parse_hand(nameless, "<stdin>").name == "hand"
+    assert parse_hand(nameless).name == "hand"
+    with pytest.raises(HandFileError) as info:
+        parse_hand(nameless.replace("max: 3200", "max: 9999"))
+    assert str(info.value).startswith("<string>:15: servos.0.calibration.max: ")
+
+
+def test_a_file_that_is_not_a_mapping_says_what_it_should_be():
+    assert problems("- 1\n- 2\n") == [
+        "hand.yaml: a hand file is a mapping with keys name, speed_limit, buses, joints, unmapped, servos"
+    ]
