@@ -38,7 +38,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from bridge.commands.sweep import Engine, local_engine, usable_cores
+from bridge.commands.sweep import DEFAULT_CHUNK, Engine, local_engine, usable_cores
 from sim.infra.memory import keep_freed_memory
 from sim.scenario import load_scenario, with_overrides
 from sim.sweep import Axis, Grid, SweepSpec, chunks, make_spec, ordered
@@ -108,7 +108,12 @@ def load() -> str:
 def main(argv: list[str] | None = None, out: Callable[[str], None] = print) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenarios", type=int, default=1024, help="points in the sweep (default 1024)")
-    ap.add_argument("--chunk", type=int, default=256, help="scenarios per chunk (default 256, the CLI's)")
+    ap.add_argument(
+        "--chunk",
+        type=int,
+        default=DEFAULT_CHUNK,
+        help=f"scenarios per chunk (default {DEFAULT_CHUNK}: the CLI's)",
+    )
     ap.add_argument("--workers", type=int, default=None, help="processes (default: every usable core)")
     ap.add_argument("--repeat", type=int, default=5, help="timed runs per figure (default 5)")
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds (default: 6)")

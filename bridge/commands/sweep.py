@@ -42,7 +42,12 @@ HELP = (
     "of metrics per scenario."
 )
 MAX_SCENARIOS = 1_000_000
-DEFAULT_CHUNK = 256
+# Scenarios per chunk. Measured with tools/bench_sweep.py on a quiet 2-core machine (1024 scenarios):
+# chunks of 256 ran 1.47-1.48x one core on 2 workers, of which 1.7-1.75 cores were busy, each chunk
+# taking ~20 % more CPU than alone (two batches of ~1.5 MB of state contending for cache); chunks of 64
+# (~0.4 MB, within a core's L2) ran 1.61-1.83x at the one-core rate per chunk. Smaller ones pay more
+# per-chunk overhead (32: 1.55x).
+DEFAULT_CHUNK = 64
 DASK_HINT = "pip install 'graspbridge[dask]'"
 SHOWN_ERRORS = 10
 
