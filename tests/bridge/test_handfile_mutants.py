@@ -8,6 +8,7 @@ from __future__ import annotations
 import hashlib
 
 import pytest
+from test_handfile import BASE
 
 from bridge.errors import HandFileError
 from bridge.handfile import load_hand, parse_hand
@@ -17,28 +18,7 @@ buses:
   main: {protocol: dynamixel2, port: /dev/ttyUSB0, baud: 1000000}
   feet: {protocol: feetech-sts, port: /dev/ttyUSB1, baud: 1000000}
 """
-BASE = f"""\
-name: test
-{BUSES}speed_limit: 3.0
-joints:
-  index_proximal_x: [-0.3, 1.6]
-  index_proximal_y: [-0.35, 0.35]
-unmapped: [palm, thumb, middle, ring, pinky, index_intermediate_x, index_distal_x]
-servos:
-  - id: 1
-    model: xl330-m288
-    bus: main
-    name: index_flex
-    joints: {{index_proximal_x: 1.0}}
-    calibration: {{zero: 2048, direction: 1, min: 1500, max: 3200}}
-    load_threshold: 300
-  - id: 2
-    model: xl330-m288
-    bus: main
-    joints: {{index_proximal_y: 1.0}}
-    offset: 0.1
-    calibration: {{zero: 2048, direction: -1, min: 1700, max: 2400}}
-"""
+assert BUSES in BASE  # the buses block of test_handfile's BASE hand, which these tests edit
 CAL1 = "calibration: {zero: 2048, direction: 1, min: 1500, max: 3200}"
 STS_BAUDS = "4800, 9600, 14400, 19200, 38400, 57600, 115200, 128000, 250000, 500000, 1000000"
 
