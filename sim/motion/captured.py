@@ -13,6 +13,7 @@ import numpy as np
 from ..geometry import HandGeometry
 from ..infra.errors import ConfigError
 from ..kinematics import FINGER_Q0
+from ..names import JOINTS
 from .landmark_files import LandmarkTrack
 from .landmarks import retarget
 from .resample import DEFAULT_MAX_GAP_S, Resampled, resample
@@ -33,9 +34,9 @@ def joints_from_landmarks(
     ok = track.has_hand
     if not ok.any():
         raise ConfigError("no frame of the recording holds a hand", where=track.source)
-    q = np.full((len(track.t), 25), np.nan)
+    q = np.full((len(track.t), len(JOINTS)), np.nan)
     q[ok] = retarget(track.landmarks[ok], geometry, track.handedness).q
     on_step = resample(track.t, q, dt, max_gap_s=max_gap_s, unwrap=PALM_EULER)
-    smooth = zero_lag_lowpass(on_step.values, 1.0 / dt, cutoff_hz) if len(on_step.t) >= 3 else on_step.values
+    smooth = zero_lag_lowpass(on_step.values, 1.0 / dt, cutoff_hz)  # fewer than 3 steps: unchanged
     smooth[:, FINGER_Q0:] = np.clip(smooth[:, FINGER_Q0:], geometry.joint_min, geometry.joint_max)
     return Resampled(on_step.t, smooth, on_step.gaps)
