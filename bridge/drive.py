@@ -3,6 +3,7 @@
     for each cycle (every 1/rate s):
         target q (25,)   <- the source (live simulation, or a log being replayed)
         hold on contact  <- a finger whose servo load passed its threshold stops closing
+                            (and the simulation is told: bridge.holds, sim.sensed)
         goals            <- JointMap.limit(q, previous goals, dt)   (joint, servo and speed limits)
         bus.write_goals  <- one sync write per bus (the bus refuses anything out of range)
         positions, loads <- one sync read per bus of each servo's present block, position through
@@ -16,8 +17,10 @@ makes a servo jump — and only then follow the trajectory.
 
 Closing on contact: during the trajectory a finger stops closing when the simulation's phalanx
 touches the object (the simulation stops the joint) or when the servo's measured load passes its
-``load_threshold`` (the physical form of the paper's "rotate until collided"): from then on the
-servo's flexion joints may open but not close further than where they were.
+``load_threshold`` (the physical form of the paper's "rotate until collided", ``bridge.holds``): the
+servo then keeps pressing at the goal it had, and the simulation is told (``TargetSource.sense``):
+its joint is held at the angle measured from the servos, its phalanges count as in contact. The hold
+ends when the load falls away (the finger may close again) or the simulation opens the finger.
 
 Stops: a servo that gives no fresh position for ``stale_limit_s``, a hardware fault (overload,
 overheating, ...; ``on_fault="stop"``, or ``"warn"`` to log it and go on), a bus error, a port that
@@ -45,6 +48,7 @@ from .drivelog import CycleRecord, DriveLogWriter
 from .errors import BridgeError, BusError, LogWriteError, PortError
 from .guard import StopRequested, TorqueGuard, stop_behind
 from .handfile import Hand
+from .holds import ContactHolds
 from .jointmap import JointMap
 from .progress import Progress
 from .sources import Target, TargetSource
@@ -86,7 +90,8 @@ class DriveResult:
     stopped_by: str = "end"  # "end", "fault", "signal", "error", "stream" (a live source stopped)
     limit_events: int = 0
     read_failures: int = 0
-    held_joints: dict[str, float] = field(default_factory=dict)
+    held_joints: dict[str, float] = field(default_factory=dict)  # joint -> the angle it was held at
+    sensed_contacts: dict[str, dict[str, float]] = field(default_factory=dict)  # servo -> {joint: angle}
     warnings: list[str] = field(default_factory=list)
     torque_off_failures: list[str] = field(default_factory=list)
     cycle_ms: list[float] = field(default_factory=list)
@@ -99,9 +104,6 @@ class DriveResult:
 STOP_BOUND_S = (
     0.25  # see DriveConfig.stale_limit_s; README "Safety" and tests/integration/test_faults_drive.py
 )
-
-FLEXION_SUFFIXES = ("_proximal_x", "_intermediate_x", "_distal_x")
-
 
 class Driver:
     """Runs one trajectory on a hand. ``buses``: {bus name: Bus (not yet opened)}.
@@ -137,7 +139,7 @@ class Driver:
         self._ids_on = {name: [s.id for s in hand.servos_on(name)] for name in self.buses}
         self._goals: dict[int, int] = {}
         self._last_fresh: dict[int, float] = {}
-        self._hold: dict[str, float] = {}  # flexion joint -> angle it may not close past
+        self.holds = ContactHolds(hand, self.jointmap)
         self._warned: set[tuple[int, str]] = set()
         self._t0 = 0.0
         self._opened = False  # every bus open: a port error from now on is a port lost mid-run
@@ -218,34 +220,6 @@ class Driver:
                     sid,
                 )
 
-    def _contact_holds(self, loads: Mapping[int, Reading], q: np.ndarray) -> str:
-        """Freeze the flexion joints of servos whose load passed their threshold."""
-        events = []
-        for s in self.hand.servos:
-            r = loads.get(s.id)
-            if s.load_threshold is None or r is None or not r.ok or r.value is None:
-                continue
-            if abs(r.value) < s.load_threshold:
-                continue
-            for j in s.joints:
-                if j.endswith(FLEXION_SUFFIXES) and j not in self._hold:
-                    self._hold[j] = float(q[JOINT_INDEX[j]])
-                    events.append(
-                        f"contact: {s.describe()} load {r.value} >= {s.load_threshold:g}, "
-                        f"{j} holds at {self._hold[j]:.4f} rad"
-                    )
-        return "; ".join(events)
-
-    def _apply_holds(self, q: np.ndarray) -> np.ndarray:
-        if not self._hold:
-            return q
-        q = q.copy()
-        for j, limit in self._hold.items():
-            i = JOINT_INDEX[j]
-            if np.isfinite(q[i]):
-                q[i] = min(q[i], limit)
-        return q
-
     # ------------------------------------------------------------------ the run
     def _log(
         self,
@@ -274,6 +248,7 @@ class Driver:
                     cycle_ms=cycle_ms,
                     late_ms=late_ms,
                     event=event,
+                    q_meas=self.holds.measured(positions, q),
                 )
             )
         except OutputError as err:
@@ -466,7 +441,7 @@ class Driver:
             k += 1
             late = self._wait(k)
             c0 = self.clock()
-            q = self._apply_holds(target.q)
+            q = self.holds.apply(target.q)
             limited = jm.limit(q, self._goals, self.dt)
             result.limit_events += len(limited.events)
             self._write(limited.goals)
@@ -476,7 +451,8 @@ class Driver:
             events = [str(e) for e in limited.events if e.kind != "speed"]
             events.append(self._check_health(positions, loads, self.clock()))
             if target.phase in ("close", "lift", "carry"):
-                events.append(self._contact_holds(loads, q))
+                events.extend(self.holds.update(positions, loads, q))
+            self.source.sense(*self.holds.sensed())
             result.read_failures += sum(1 for r in positions.values() if not r.ok)
             self._log(
                 self.clock() - self._t0,
@@ -492,7 +468,8 @@ class Driver:
             if self.progress:
                 self.progress.update(k, total, target.phase)
             target = self.source.next()
-        result.held_joints = dict(self._hold)
+        result.held_joints = {j: h.at for j, h in self.holds.ever.items()}
+        result.sensed_contacts = self.holds.report()
 
 
 def _torque_text(hand: Hand, failures: list) -> str:

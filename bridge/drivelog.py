@@ -3,6 +3,11 @@
 Columns, in order:
 - ``t`` (s since the trajectory started), ``phase`` (simulation phase, or ``ramp``/``replay``),
 - ``q.<joint>`` (rad, m for palm_t*) for the 25 joints: the commanded joint angles,
+- ``q_meas.<joint>`` for the joints the hand's servos drive: the angles their read positions give
+  through the joint map (``JointMap.to_joints``: its least-squares inverse where servos are coupled,
+  the solution closest to the command where fewer servos than joints), empty where a servo's read
+  failed this cycle -- never an old value; joints no servo drives have no column (the sidecar lists
+  them as ``unmeasured_joints``),
 - per servo ID, in hand-file order: ``goal.<id>`` (ticks written), ``pos.<id>`` (ticks read back),
   ``load.<id>`` (the model's load/current units), ``ok.<id>`` (1 = fresh read this cycle, 0 = failed;
   then pos/load are empty, never a stale value),
@@ -39,8 +44,8 @@ __all__ = ["MAX_ROW_GAP_S", "CycleRecord", "DriveLogWriter", "Targets", "columns
 FORMAT = "graspbridge-drive-log"
 
 
-def columns(servo_ids: Sequence[int]) -> list[str]:
-    cols = ["t", "phase", *(f"q.{j}" for j in JOINTS)]
+def columns(servo_ids: Sequence[int], measured_joints: Sequence[str] = ()) -> list[str]:
+    cols = ["t", "phase", *(f"q.{j}" for j in JOINTS), *(f"q_meas.{j}" for j in measured_joints)]
     for sid in servo_ids:
         cols += [f"goal.{sid}", f"pos.{sid}", f"load.{sid}", f"ok.{sid}"]
     cols += ["cycle_ms", "late_ms", "event"]
@@ -60,6 +65,7 @@ class CycleRecord:
     cycle_ms: float = 0.0
     late_ms: float = 0.0
     event: str = ""
+    q_meas: Sequence[float] | None = None  # (25,) measured joint angles, NaN = not measured this cycle
 
 
 class DriveLogWriter:
@@ -71,19 +77,24 @@ class DriveLogWriter:
         servo_ids: Sequence[int],
         meta: dict[str, Any],
         *,
+        measured_joints: Sequence[str] = (),
         make_writer: Callable[[list[str], dict[str, Any]], Any] | None = None,
         measured: Callable[[CycleRecord], Mapping[str, float] | None] | None = None,
         **options: Any,
     ):
-        """``options`` go to ``CsvLogWriter`` (``force``, ``inputs``, ``lazy``, ``unique``): the path is
+        """``measured_joints``: the joints with a ``q_meas`` column (the hand's mapped joints).
+        ``options`` go to ``CsvLogWriter`` (``force``, ``inputs``, ``lazy``, ``unique``): the path is
         checked here, before anything moves. Another format: ``make_writer(columns, meta)`` makes its
         writer (``bridge.formats.mcaplog``), which also gets ``measured(record)`` with each row."""
         self.servo_ids = list(servo_ids)
+        self.measured_joints = list(measured_joints)
+        self._meas_index = [JOINTS.index(j) for j in self.measured_joints]
         meta = {"format": FORMAT, "version": __version__, **meta}
+        cols = columns(self.servo_ids, self.measured_joints)
         if make_writer is None:
-            self._w = CsvLogWriter(path, columns(self.servo_ids), meta, what="drive log", **options)
+            self._w = CsvLogWriter(path, cols, meta, what="drive log", **options)
         else:
-            self._w = make_writer(columns(self.servo_ids), meta)
+            self._w = make_writer(cols, meta)
         self._measured = measured
 
     @property
@@ -104,6 +115,10 @@ class DriveLogWriter:
     def row(self, rec: CycleRecord) -> list[Any]:
         """The log row of one cycle, in ``columns`` order."""
         row: list[Any] = [rec.t, rec.phase, *(float(v) for v in rec.q)]
+        if rec.q_meas is None:
+            row += [None] * len(self._meas_index)
+        else:
+            row += [_measured_cell(rec.q_meas[i]) for i in self._meas_index]
         for sid in self.servo_ids:
             pos = rec.positions.get(sid)
             load = rec.loads.get(sid)
@@ -123,6 +138,10 @@ class DriveLogWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _measured_cell(v: float) -> float | None:
+    return None if v != v else float(v)  # NaN: not measured (an empty cell)
 
 
 def read_targets(

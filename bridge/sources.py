@@ -7,11 +7,12 @@ sampled at the drive loop's rate; ``dt`` is their natural period.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-from sim.names import PHASES
+from sim.names import JOINT_INDEX, PHASES
 
 from .drivelog import Targets
 
@@ -43,6 +44,12 @@ class TargetSource(ABC):
         A live stream that stalls must stop the hand even while it ramps to its first pose."""
         return None
 
+    def sense(self, held: Mapping[str, float], touched: Iterable[int]) -> None:
+        """What the physical hand senses, for the targets still to come: ``held`` {joint: measured
+        angle (rad)} the joints its servos hold on contact, ``touched`` the hand particles
+        (``sim.names.HAND_PARTICLES`` indices) in contact. A source that cannot use it ignores it
+        (a replayed log)."""
+
 
 MAX_LIVE_S = 3600.0  # a live stream drives the simulation for at most an hour
 
@@ -51,7 +58,9 @@ class SimulationSource(TargetSource):
     """Steps the simulation live, one step per cycle, and commands its joint angles.
 
     ``state`` is the simulation's current state (the dry-run's mock obstacle reads the object from it).
-    With ``stream`` (a ``sim.motion.stream.LandmarkStream``, for ``motion.file: -``) each step follows
+    What the physical hand senses (:meth:`sense`) is an input of every step from then on
+    (``sim.sensed``): its held joints stay at their measured angles and its touching phalanges count
+    as in contact, so the simulation's grasp is the one the hand makes. With ``stream`` (a ``sim.motion.stream.LandmarkStream``, for ``motion.file: -``) each step follows
     the stream's latest pose, the hand starts at its first frame, and the run goes on until the
     stream ends, stalls or has a bad frame (``stop_reason``), for at most ``MAX_LIVE_S``.
     """
@@ -59,6 +68,7 @@ class SimulationSource(TargetSource):
     def __init__(self, scenario, stream=None):
         from sim.model import build_model, set_start_pose
         from sim.run import Simulation
+        from sim.sensed import no_sensing
 
         self.scenario = scenario
         model = build_model([scenario])
@@ -74,19 +84,28 @@ class SimulationSource(TargetSource):
         self._steps = int(model.par.steps[0])
         self._sim = Simulation(model)
         self.model = self._sim.model
+        self._sensed = no_sensing(1)
         self._k = 0
+
+    def sense(self, held: Mapping[str, float], touched: Iterable[int]) -> None:
+        self._sensed.q[0] = np.nan
+        for joint, angle in held.items():
+            self._sensed.q[0, JOINT_INDEX[joint]] = angle
+        self._sensed.touch[0] = False
+        for i in touched:
+            self._sensed.touch[0, i] = True
 
     def next(self) -> Target | None:
         if self._k >= self._steps:
             return None
         if self._k > 0:
             if self._stream is None:
-                self._sim.advance(1)
+                self._sim.advance(1, sensed=self._sensed)
             else:
                 self.stop_reason = self._stream.stopped()
                 if self.stop_reason is not None:
                     return None
-                self._sim.advance(1, motion=self._stream.pose()[None, None, :])
+                self._sim.advance(1, motion=self._stream.pose()[None, None, :], sensed=self._sensed)
         self._k += 1
         s = self.state
         return Target(float(s.t[0]), PHASES[int(s.phase[0])], np.array(s.q[0], dtype=float))

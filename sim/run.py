@@ -34,6 +34,7 @@ from .metrics import ACC_DTYPE, Metrics
 from .model import Model, build_model
 from .names import JOINTS, PARTICLES
 from .scenario import Scenario
+from .sensed import Sensed, as_sensed, no_sensing
 from .state import State, copy_scenario, initial_state, new_state
 from .step import Scratch, new_scratch, scenario_step
 
@@ -80,12 +81,13 @@ def _start(par, s, acc):
 
 
 @jit
-def _run(par, s, n, acc, k0, k1, w, rec, record, motion):
+def _run(par, s, n, acc, k0, k1, w, rec, record, motion, sensed):
     """Steps ``k0 .. k1 − 1`` of every scenario, from ``s``; the states alternate between ``s`` and
     ``n`` (the last one is in ``n`` if the count is odd). Row ``k − k0`` of ``rec`` gets the state after
     step ``k`` when ``record``; row ``k − k0`` of ``motion`` (its last row beyond it) is the recorded
     pose step ``k`` follows (``motion`` None: a batch without recordings, compiled without their
-    branches)."""
+    branches); ``sensed`` (``sim.sensed.Sensed``, or None likewise): what the physical hand senses,
+    the same for every step of the call."""
     for b in range(par.shape[0]):
         p, a = par[b], acc[b]
         x, y = s, n
@@ -93,9 +95,9 @@ def _run(par, s, n, acc, k0, k1, w, rec, record, motion):
             live = k < p.steps and a.diverged_at < 0
             if live:
                 if motion is None:
-                    scenario_step(p, x, y, b, w, None)
+                    scenario_step(p, x, y, b, w, None, sensed)
                 else:
-                    scenario_step(p, x, y, b, w, motion[min(k - k0, motion.shape[0] - 1), b])
+                    scenario_step(p, x, y, b, w, motion[min(k - k0, motion.shape[0] - 1), b], sensed)
                 live = metrics.update(a, p, x, y, b, k + 1)
             if not live:  # finished, or it left physics: it stops at its last sound state
                 copy_scenario(x, y, b)  # (one call site: each one is inlined, and compiled, anew)
@@ -131,12 +133,19 @@ class Simulation:
         return int(self.model.steps.max())
 
     def advance(
-        self, steps: int = 1, record: Trajectory | None = None, motion: np.ndarray | None = None
+        self,
+        steps: int = 1,
+        record: Trajectory | None = None,
+        motion: np.ndarray | None = None,
+        sensed: Sensed | None = None,
     ) -> None:
         """Run ``steps`` more steps of every scenario (rows 0 .. steps − 1 of ``record``, if given).
 
         ``motion`` ``(steps, B, 25)``: the recorded pose each step follows, for a recording that
-        arrives as it runs (a live stream); by default the model's own recording."""
+        arrives as it runs (a live stream); by default the model's own recording. ``sensed``: what a
+        physical hand driven from this simulation senses (``sim.sensed``), for each of the steps."""
+        if sensed is not None:
+            sensed = as_sensed(sensed, self.model.batch)
         k0 = self.steps_done
         if motion is None and self.model.motion is not None:
             motion = self.model.motion[k0 : k0 + steps]
@@ -144,7 +153,7 @@ class Simulation:
                 motion = self.model.motion[-1:]
         _run(
             self.model.par, self.state, self._other, self.acc, k0, k0 + steps, self._scratch,
-            self._empty if record is None else record, record is not None, motion,
+            self._empty if record is None else record, record is not None, motion, sensed,
         )  # fmt: skip
         if steps % 2:
             self.state, self._other = self._other, self.state
@@ -205,15 +214,16 @@ def _entry_points() -> tuple:
     return (_run, _start, _start_batch, _fk_batch, _euler_batch, _end_of_holding)
 
 
-def needs_compile(motion: bool = False) -> bool:
+def needs_compile(motion: bool = False, sensed: bool = False) -> bool:
     """True when this process's first simulation will compile (numba's cache, in ``sim/__pycache__``
     or its user-wide cache where that is not writable, has no entry for one of the run's compiled
-    entry points; ``motion``: for a batch with a recording, whose run loop is compiled apart). A
-    caller can say so before the pause."""
+    entry points; ``motion``: for a batch with a recording, ``sensed``: for a simulation that drives
+    a physical hand and takes its input, whose run loops are compiled apart). A caller can say so
+    before the pause."""
     for fn in _entry_points():
         try:  # numba's own index: empty when missing or written for another version of the source
             if fn is _run:
-                if not any(_follows_recording(sig) == motion for sig in _run_signatures()):
+                if not any(_run_kind(sig) == (motion, sensed) for sig in _run_signatures()):
                     return True
             elif not getattr(fn, "signatures", None) and not fn._cache._cache_file._load_index():
                 return True
@@ -227,11 +237,13 @@ def _run_signatures() -> list:
     return [*_run.signatures, *(key[0] for key in _run._cache._cache_file._load_index())]
 
 
-def _follows_recording(signature) -> bool:
-    return str(signature[-1]) != "none"  # the motion argument: an array, or None
+def _run_kind(signature) -> tuple[bool, bool]:
+    """Whether a signature of ``_run`` follows a recording and takes a physical hand's input (its
+    last two arguments: an array or a Sensed, or None)."""
+    return str(signature[-2]) != "none", str(signature[-1]) != "none"
 
 
-def compile_simulation(motion: bool = False) -> float:
+def compile_simulation(motion: bool = False, sensed: bool = False) -> float:
     """Compile (or load) everything a run needs, now; returns the seconds it took.
 
     numba compiles one function at a time in a process. Where the cache is empty and a second core
@@ -239,19 +251,25 @@ def compile_simulation(motion: bool = False) -> float:
     metrics, the kinematics used by the model) while this one compiles the run loop, the biggest;
     both write the same cache, and this process then loads the helper's part. If the helper fails,
     this process compiles what is missing itself. ``motion``: the run loop of a batch with a
-    recording (numba compiles it apart from the planner's, without the recording's branches)."""
+    recording (numba compiles it apart from the planner's, without the recording's branches);
+    ``sensed``: the run loop of a simulation that takes a physical hand's input (``sim.sensed``)."""
     start = time.perf_counter()
     with compile_level():
-        helper = _compile_helper() if needs_compile(motion) and _free_cores() > 1 else None
+        helper = _compile_helper() if needs_compile(motion, sensed) and _free_cores() > 1 else None
         try:
             sc = _warm_up_scenario(motion)
             if helper is not None:
-                _compile_run_loop(build_model(sc))
+                _compile_run_loop(build_model(sc), sensed)
                 try:
                     helper.wait(timeout=_HELPER_TIMEOUT_S)
                 except subprocess.TimeoutExpired:
                     pass  # it is killed below; what it did not cache is compiled here
-            simulate(sc, record=True)
+            if sensed:
+                sim = Simulation(build_model(sc))
+                sim.advance(1, sensed=no_sensing(1))
+                sim.metrics()
+            else:
+                simulate(sc, record=True)
         finally:
             if helper is not None and helper.poll() is None:
                 helper.kill()
@@ -275,13 +293,14 @@ def _warm_up_scenario(motion: bool = False) -> Scenario:
     return with_overrides(load_scenario("default"), values)
 
 
-def _compile_run_loop(model: Model) -> None:
-    """Compile ``_run`` alone (for the model's kind of batch, with or without recordings): zero steps
-    over placeholder states (nothing else is called)."""
+def _compile_run_loop(model: Model, sensed: bool = False) -> None:
+    """Compile ``_run`` alone (for the model's kind of batch, with or without recordings, with or
+    without a physical hand's input): zero steps over placeholder states (nothing else is called)."""
     s, n = new_state(model.batch), new_state(model.batch)
     acc = np.zeros(model.batch, dtype=ACC_DTYPE).view(np.recarray)
     rec = new_trajectory(0, model.batch)
-    _run(model.par, s, n, acc, 0, 0, new_scratch(), rec, False, model.motion)
+    z = no_sensing(model.batch) if sensed else None
+    _run(model.par, s, n, acc, 0, 0, new_scratch(), rec, False, model.motion, z)
 
 
 def _free_cores() -> int:

@@ -39,6 +39,7 @@ from . import aim, contact, fingers, forces, integrate, phases
 from .infra.jit import copy1, copy2, fill1, jit
 from .kinematics import CHAIN_ROWS, FINGER_Q0, euler_into, euler_of, finger_local, to_world
 from .names import OBJECT_INDEX
+from .sensed import Sensed, add_touches, as_sensed, hold_joints
 from .state import APPROACH, CARRY, CLOSE, LIFT, N_HAND, RELEASE, State, as_state, new_state
 
 
@@ -74,12 +75,13 @@ def new_scratch() -> Scratch:
 
 
 @jit(inline=True)
-def scenario_step(p, s, n, b, w, m):
+def scenario_step(p, s, n, b, w, m, z):
     """Advance scenario ``b`` (record ``p``) by its dt: state ``s`` -> state ``n`` (the paper's
     Algorithm 1); ``w``: a Scratch; ``m`` (25,): the recorded pose to follow (read when ``p.motion``),
     or None for a batch without recordings: numba then compiles the step without the recording's
     branches (``m is not None`` is decided when it compiles), which keeps the first compile of a
-    planned run as short as it was."""
+    planned run as short as it was. ``z``: what the physical hand senses (``sim.sensed.Sensed``, row
+    ``b``), or None, likewise compiled out."""
     for i in range(3):
         w.palm[i], w.obj[i] = s.pos[b, 0, i], s.pos[b, OBJECT_INDEX, i]
         w.vp[i], w.vo[i] = s.vel[b, 0, i], s.vel[b, OBJECT_INDEX, i]
@@ -98,10 +100,15 @@ def scenario_step(p, s, n, b, w, m):
         moved = _tracked_motion(p, s, n, b, m, w)
     else:
         moved = _kinematic_motion(p, s, n, b, ph, closing, w)
+    if z is not None and ph != RELEASE and hold_joints(p, z.q[b], w.finger_q):
+        finger_local(p, w.finger_q, n.local[b], w.chain)  # the physical hand holds these joints
+        moved = True
     # 5. forward kinematics (Algorithm 2) of the phalanges, velocities and forces of every particle
     _place(p, s, n, b, moved, w)
     # 6. contacts of the new positions; the state's remaining fields
     contact.contacts(p, n.pos[b], n.gap[b], n.collided[b])
+    if z is not None and ph != RELEASE:
+        add_touches(z.touch[b], n.collided[b])
     n.t[b] = s.t[b] + p.dt
     n.phase[b] = ph
     n.inst[b] = not coupled
@@ -256,26 +263,28 @@ def _place(p, s, n, b, moved, w):
 
 
 @jit
-def step_batch(par, s, n, w, motion):
+def step_batch(par, s, n, w, motion, sensed):
     """Every scenario of the batch: state ``s`` -> state ``n``; ``motion`` (B, 25): the recorded
-    poses, or None (no recordings)."""
+    poses, or None (no recordings); ``sensed``: a ``sim.sensed.Sensed`` or None."""
     for b in range(par.shape[0]):
         if motion is None:
-            scenario_step(par[b], s, n, b, w, None)
+            scenario_step(par[b], s, n, b, w, None, sensed)
         else:
-            scenario_step(par[b], s, n, b, w, motion[b])
+            scenario_step(par[b], s, n, b, w, motion[b], sensed)
 
 
-def step(model, state: State, motion: np.ndarray | None = None) -> State:
+def step(model, state: State, motion: np.ndarray | None = None, sensed: Sensed | None = None) -> State:
     """Advance every scenario of the batch by its dt. Pure: ``state`` is not modified. ``motion``
     ``(B, 25)``: the pose each scenario with a recording follows in this step (default: the model's
-    recording at this state's step)."""
+    recording at this state's step); ``sensed``: what the physical hand senses (``sim.sensed``)."""
     if motion is None:
         motion = motion_row(model, state)
     if motion is not None:
         motion = np.ascontiguousarray(motion, dtype=float)
+    if sensed is not None:
+        sensed = as_sensed(sensed, model.batch)
     new = new_state(model.batch)
-    step_batch(model.par, as_state(state), new, new_scratch(), motion)
+    step_batch(model.par, as_state(state), new, new_scratch(), motion, sensed)
     return new
 
 

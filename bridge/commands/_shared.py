@@ -56,21 +56,22 @@ def positive_int(what: str, hi: int) -> Callable[[str], int]:
 BAUD = positive_int("a baud rate", 12_000_000)
 
 
-def prepare_simulation(scenario=None) -> None:
+def prepare_simulation(scenario=None, *, sensed: bool = False) -> None:
     """Before a command simulates: when this is the first run on the machine (numba's cache has no
-    compiled simulation yet; a run following a recording has its own), say on stderr that it is being
-    compiled, and how long that took."""
+    compiled simulation yet; a run following a recording, and one that drives a hand and takes back
+    what it senses (``sensed``), have their own), say on stderr that it is being compiled, and how
+    long that took."""
     from sim.run import compile_simulation, needs_compile
 
     motion = scenario is not None and scenario.motion.file is not None
-    if needs_compile(motion):
+    if needs_compile(motion, sensed):
         what = "the simulation" + (" with a recording" if motion else "")
         print(
             f"graspbridge: compiling {what} (first run on this machine, about 15-20 s; cached after)",
             file=sys.stderr,
             flush=True,
         )
-        seconds = compile_simulation(motion)
+        seconds = compile_simulation(motion, sensed)
         print(f"graspbridge: compiled in {seconds:.1f} s", file=sys.stderr)
 
 
@@ -278,9 +279,13 @@ def open_drive_log(args: argparse.Namespace, kind: str, hand, meta: dict[str, An
 
         return mcap_drive_log(args.log, hand, meta, force=args.force, inputs=inputs)
     if args.log:
-        return DriveLogWriter(args.log, hand.ids, meta, force=args.force, inputs=inputs, lazy=True)
+        return DriveLogWriter(
+            args.log, hand.ids, meta, measured_joints=hand.mapped_joints, force=args.force, inputs=inputs, lazy=True
+        )
     check_output_folder(RUNS, what="drive log")
-    return DriveLogWriter(default_log_path(kind), hand.ids, meta, lazy=True, unique=True)
+    return DriveLogWriter(
+        default_log_path(kind), hand.ids, meta, measured_joints=hand.mapped_joints, lazy=True, unique=True
+    )
 
 
 def open_trajectory_log(path: str, scenario, *, force: bool, inputs: Iterable[Path]):
@@ -327,11 +332,14 @@ def log_meta(hand, scenario=None, **extra: Any) -> dict[str, Any]:
             for n, b in hand.buses.items()
         },
         "servos": [
-            {"id": s.id, "model": s.model.name, "bus": s.bus, "joints": dict(s.joints)} for s in hand.servos
+            {"id": s.id, "name": s.label, "model": s.model.name, "bus": s.bus, "joints": dict(s.joints)}
+            for s in hand.servos
         ],
+        "unmeasured_joints": list(hand.unmapped),
         "units": {
             "t": "s",
             "q.*": "rad (palm_t*: m)",
+            "q_meas.*": "rad (palm_t*: m), empty when not read this cycle",
             "goal/pos": "ticks",
             "load": "model load units",
             "cycle_ms/late_ms": "ms",

@@ -24,7 +24,7 @@ def run(args: argparse.Namespace) -> int:
     hand = _shared.load_hand_with_port(args)
     scenario = _shared.load_run_scenario(args)
     inputs = _shared.scenario_inputs(args, scenario)
-    _shared.prepare_simulation(scenario)
+    _shared.prepare_simulation(scenario, sensed=True)  # the hand's sensed contact goes back in
     source = _shared.live_source(scenario, args)
     return drive_source(args, hand, source, scenario=scenario, kind="drive", inputs=inputs)
 
@@ -68,6 +68,7 @@ def drive_source(
             "read_failures": result.read_failures,
             "median_cycle_ms": result.median_cycle_ms,
             "closed_on_load": result.held_joints,
+            "sensed_contacts": result.sensed_contacts,
             "warnings": result.warnings,
             "log": str(log.path) if log.created else None,
             "log_rows": rows,

@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     rerun = _rerun.rerun_target(
         args, [*_shared.scenario_inputs(args, scenario), *_shared.run_inputs(hand.path)]
     )
-    _shared.prepare_simulation(scenario)
+    _shared.prepare_simulation(scenario, sensed=True)  # the hand's sensed contact goes back in
     source = _shared.live_source(scenario, args)
     obstacle = SimObstacle(JointMap(hand), source, margin=args.contact_margin)
     if args.realtime or scenario.motion.file == LIVE:
@@ -92,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
         "limit_events": result.limit_events,
         "read_failures": result.read_failures,
         "closed_on_load": result.held_joints,
+        "sensed_contacts": result.sensed_contacts,
         "log": str(log.path) if log.created else None,
         "log_rows": rows,
     }

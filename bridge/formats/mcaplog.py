@@ -278,19 +278,16 @@ def mcap_drive_log(path: str | Path, hand: Any, meta: dict[str, Any], *, force: 
     """A ``bridge.drivelog.DriveLogWriter`` that writes MCAP, with the measured joints (the read
     positions through the hand's joint map) on ``/measured_joint_states``."""
     from bridge.drivelog import DriveLogWriter
-    from bridge.jointmap import JointMap
     from sim.names import JOINT_INDEX
 
-    jointmap, joints = JointMap(hand), hand.mapped_joints
+    joints = hand.mapped_joints
 
     def measured(rec) -> dict[str, float] | None:
-        ticks = {sid: p for sid, p in rec.positions.items() if p is not None}
-        if not rec.positions:
+        if not rec.positions or rec.q_meas is None:
             return None  # the stop row: nothing was read
-        q = jointmap.to_joints(ticks)
-        return {j: float(q[JOINT_INDEX[j]]) for j in joints}
+        return {j: float(rec.q_meas[JOINT_INDEX[j]]) for j in joints}
 
     def make(columns: Sequence[str], full_meta: dict[str, Any]) -> McapLogWriter:
         return McapLogWriter(path, columns, full_meta, force=force, inputs=inputs, what="drive log")
 
-    return DriveLogWriter(path, hand.ids, meta, make_writer=make, measured=measured)
+    return DriveLogWriter(path, hand.ids, meta, measured_joints=joints, make_writer=make, measured=measured)

@@ -112,12 +112,12 @@ def test_bad_input_is_exit_2_with_one_line(capsys):
 def test_the_first_compile_is_announced_on_stderr(capsys, monkeypatch):
     from sim import run
 
-    monkeypatch.setattr(run, "needs_compile", lambda motion=False: True)
+    monkeypatch.setattr(run, "needs_compile", lambda motion=False, sensed=False: True)
     assert main(["simulate", "--json"]) == 0
     captured = capsys.readouterr()
     assert "compiling the simulation (first run" in captured.err and "compiled in" in captured.err
     assert json.loads(captured.out)["metrics"]["passed"]  # stdout stays pure JSON
-    monkeypatch.setattr(run, "needs_compile", lambda motion=False: motion)  # only the recording's loop
+    monkeypatch.setattr(run, "needs_compile", lambda motion=False, sensed=False: motion)  # only the recording's loop
     assert main(["simulate", "--json"]) == 0
     assert capsys.readouterr().err == ""
     assert main(["simulate", "--json", "--motion", "grasp_joints.csv"]) == 0
@@ -125,20 +125,26 @@ def test_the_first_compile_is_announced_on_stderr(capsys, monkeypatch):
 
 
 def test_needs_compile_tells_the_recording_s_run_loop_from_the_planner_s(monkeypatch):
-    """The run loop is compiled apart for batches with a recording (its last argument an array, not
-    None); the other entry points are compiled in this session."""
+    """The run loop is compiled apart for batches with a recording (its motion argument an array,
+    not None) and for a simulation that takes a physical hand's input (its last argument a Sensed);
+    the other entry points are compiled in this session."""
     from numba import types
 
     from sim import run
 
-    planner, recording = (types.int64, types.none), (types.int64, types.float64[:, :, ::1])
+    rec, sensed = types.float64[:, :, ::1], types.float64[:, ::1]  # (the type of the input: any not None)
+    planner, recording = (types.none, types.none), (rec, types.none)
+    driving, driving_recording = (types.none, sensed), (rec, sensed)
     for compiled, expected in [
-        ([], (True, True)),
-        ([planner], (False, True)),
-        ([planner, recording], (False, False)),
+        ([], (True, True, True, True)),
+        ([planner], (False, True, True, True)),
+        ([planner, recording], (False, False, True, True)),
+        ([driving], (True, True, False, True)),
+        ([driving_recording, planner], (False, True, True, False)),
     ]:
         monkeypatch.setattr(run, "_run_signatures", lambda compiled=compiled: compiled)
-        assert (run.needs_compile(), run.needs_compile(True)) == expected
+        kinds = [run.needs_compile(m, z) for z in (False, True) for m in (False, True)]
+        assert tuple(kinds) == expected, compiled
 
 
 @pytest.mark.parametrize(
