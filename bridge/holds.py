@@ -6,9 +6,11 @@ The physical form of the paper's "rotate until collided": when a servo's measure
 - in the simulation, at the angles measured from the servos (``JointMap.to_joints`` of the fresh
   positions), with the phalanges those joints carry counted as in contact (:meth:`ContactHolds.sensed`,
   handed to the source, ``sim.sensed``): the simulation then makes the grasp the hand makes;
-- on the bus, at the goal commanded when the load passed (:meth:`ContactHolds.apply`): the servo
-  keeps pressing where it pressed, so the grip does not slacken when the simulation's joint stops at
-  the measured angle.
+- on the bus, at a goal ``SQUEEZE_RAD`` beyond the measured angle (or the goal commanded when the load
+  passed, if that is further; :meth:`ContactHolds.apply`, and the joint map's limits still clamp it):
+  the servo keeps pressing, so the grip does not slacken when the simulation's joint stops at the
+  measured angle, and a small shift of the object in the hand does not free the finger. The servo's
+  own torque (or current) limit bounds how hard it presses.
 
 A hold ends when the servo's load falls below ``RELEASE_FRACTION`` of its threshold (the object moved
 away or fell: the finger may close again), or when the source opens the joint below the held angle
@@ -31,13 +33,14 @@ from .obstacle import carried_particles
 
 FLEXION_SUFFIXES = ("_proximal_x", "_intermediate_x", "_distal_x")
 RELEASE_FRACTION = 0.5  # a held servo whose load falls below this part of its threshold lets go
+SQUEEZE_RAD = 0.05  # a held servo presses to this far beyond where its joint was measured (about 3°)
 OPEN_TOL_RAD = 1e-3  # the source opens a held joint when it commands it this far below the held angle
 
 
 @dataclass(frozen=True)
 class Hold:
     servo_id: int
-    goal: float  # rad: the angle commanded when the load passed, which the servo keeps pressing to
+    goal: float  # rad: the angle the servo keeps pressing to
     at: float  # rad: the angle measured from the servos then, where the simulation holds the joint
 
 
@@ -50,7 +53,9 @@ class ContactHolds:
         self.holds: dict[str, Hold] = {}
         self.ever: dict[str, Hold] = {}  # every joint held during the run -> its last hold
 
-    def update(self, positions: Mapping[int, Reading], loads: Mapping[int, Reading], q: np.ndarray) -> list[str]:
+    def update(
+        self, positions: Mapping[int, Reading], loads: Mapping[int, Reading], q: np.ndarray
+    ) -> list[str]:
         """Start the holds of servos whose fresh load passed their threshold, end those whose load
         fell away; ``q``: the angles commanded this cycle. Returns the events, one line each."""
         events: list[str] = []
@@ -68,8 +73,8 @@ class ContactHolds:
                     measured = self.measured(positions, q)
                 for j in new:
                     i = JOINT_INDEX[j]
-                    at = float(measured[i]) if np.isfinite(measured[i]) else float(q[i])
-                    self.holds[j] = Hold(s.id, float(q[i]), min(at, float(q[i])))
+                    at = min(float(measured[i]) if np.isfinite(measured[i]) else float(q[i]), float(q[i]))
+                    self.holds[j] = Hold(s.id, max(float(q[i]), at + SQUEEZE_RAD), at)
                     self.ever[j] = self.holds[j]
                     events.append(
                         f"contact: {s.describe()} load {r.value} >= {s.load_threshold:g}, "

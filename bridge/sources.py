@@ -44,7 +44,7 @@ class TargetSource(ABC):
         A live stream that stalls must stop the hand even while it ramps to its first pose."""
         return None
 
-    def sense(self, held: Mapping[str, float], touched: Iterable[int]) -> None:
+    def sense(self, held: Mapping[str, float], touched: Iterable[int]) -> None:  # noqa: B027 (optional)
         """What the physical hand senses, for the targets still to come: ``held`` {joint: measured
         angle (rad)} the joints its servos hold on contact, ``touched`` the hand particles
         (``sim.names.HAND_PARTICLES`` indices) in contact. A source that cannot use it ignores it
@@ -60,7 +60,9 @@ class SimulationSource(TargetSource):
     ``state`` is the simulation's current state (the dry-run's mock obstacle reads the object from it).
     What the physical hand senses (:meth:`sense`) is an input of every step from then on
     (``sim.sensed``): its held joints stay at their measured angles and its touching phalanges count
-    as in contact, so the simulation's grasp is the one the hand makes. With ``stream`` (a ``sim.motion.stream.LandmarkStream``, for ``motion.file: -``) each step follows
+    as in contact, so the simulation's grasp is the one the hand makes.
+
+    With ``stream`` (a ``sim.motion.stream.LandmarkStream``, for ``motion.file: -``) each step follows
     the stream's latest pose, the hand starts at its first frame, and the run goes on until the
     stream ends, stalls or has a bad frame (``stop_reason``), for at most ``MAX_LIVE_S``.
     """

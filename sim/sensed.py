@@ -38,7 +38,8 @@ class Sensed(NamedTuple):
 
 def no_sensing(batch: int) -> Sensed:
     """An input that holds nothing and senses no contact (a dry-run before any load)."""
-    return Sensed(np.full((batch, len(JOINTS)), np.nan), np.zeros((batch, len(HAND_PARTICLES)), dtype=np.bool_))
+    touch = np.zeros((batch, len(HAND_PARTICLES)), dtype=np.bool_)
+    return Sensed(np.full((batch, len(JOINTS)), np.nan), touch)
 
 
 def as_sensed(sensed: Sensed, batch: int) -> Sensed:
