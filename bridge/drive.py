@@ -232,6 +232,7 @@ class Driver:
         cycle_ms: float,
         late_ms: float,
         event: str,
+        limits: int = 0,
     ) -> None:
         if self.log is None:
             return
@@ -250,6 +251,7 @@ class Driver:
                     late_ms=late_ms,
                     event=event,
                     q_meas=self.holds.measured(positions, q),
+                    limits=limits,
                 )
             )
         except OutputError as err:
@@ -464,6 +466,7 @@ class Driver:
                 cycle_ms,
                 late,
                 "; ".join(e for e in events if e),
+                limits=len(limited.events),
             )
             result.cycles += 1
             if self.progress:

@@ -11,6 +11,9 @@ Columns, in order:
 - per servo ID, in hand-file order: ``goal.<id>`` (ticks written), ``pos.<id>`` (ticks read back),
   ``load.<id>`` (the model's load/current units), ``ok.<id>`` (1 = fresh read this cycle, 0 = failed;
   then pos/load are empty, never a stale value),
+- ``limits``: how many joint, servo and speed limits clamped this cycle's goals (the summary's
+  ``limit_events`` is their sum; the event column names only the joint and servo clamps, as the
+  speed clamps are many on every fast move),
 - ``cycle_ms`` (time of this cycle's bus transaction), ``late_ms`` (how far the cycle started after its
   slot), ``event`` (empty, or what happened: a limit clamp, a fault, the stop reason).
 
@@ -48,7 +51,7 @@ def columns(servo_ids: Sequence[int], measured_joints: Sequence[str] = ()) -> li
     cols = ["t", "phase", *(f"q.{j}" for j in JOINTS), *(f"q_meas.{j}" for j in measured_joints)]
     for sid in servo_ids:
         cols += [f"goal.{sid}", f"pos.{sid}", f"load.{sid}", f"ok.{sid}"]
-    cols += ["cycle_ms", "late_ms", "event"]
+    cols += ["limits", "cycle_ms", "late_ms", "event"]
     return cols
 
 
@@ -66,6 +69,7 @@ class CycleRecord:
     late_ms: float = 0.0
     event: str = ""
     q_meas: Sequence[float] | None = None  # (25,) measured joint angles, NaN = not measured this cycle
+    limits: int = 0  # limit clamps of this cycle's goals (speed included)
 
 
 class DriveLogWriter:
@@ -123,7 +127,7 @@ class DriveLogWriter:
             pos = rec.positions.get(sid)
             load = rec.loads.get(sid)
             row += [rec.goals.get(sid), pos, load if pos is not None else None, int(pos is not None)]
-        row += [round(rec.cycle_ms, 4), round(rec.late_ms, 4), rec.event]
+        row += [rec.limits, round(rec.cycle_ms, 4), round(rec.late_ms, 4), rec.event]
         return row
 
     @property

@@ -35,7 +35,9 @@ def drive_source(
     """Check the log path, confirm, open the hand's buses, run ``source`` on them with the log, print
     the summary. ``clock``/``sleep`` (virtual time on mock buses) default to real time."""
     from bridge.drive import DriveConfig, Driver, bus_for
+    from bridge.grasp_report import grasp_summary
     from bridge.progress import Progress
+    from bridge.sources import SimulationSource
 
     meta = _shared.log_meta(hand, scenario, mode=kind, source=source.description)
     log = _shared.open_drive_log(args, kind, hand, meta, inputs)  # checked before anything moves
@@ -56,23 +58,23 @@ def drive_source(
         finally:
             _shared.close_log(log, stopped_by=driver.result.stopped_by, reads=_shared.read_reports(buses))
         rows = log.rows
-    _shared.print_summary(
-        {
-            "hand": hand.name,
-            "source": source.description,
-            "cycles": result.cycles,
-            "ramp_cycles": result.ramp_cycles,
-            "stopped_by": result.stopped_by,
-            "stop_reason": source.stop_reason,
-            "limit_events": result.limit_events,
-            "read_failures": result.read_failures,
-            "median_cycle_ms": result.median_cycle_ms,
-            "closed_on_load": result.held_joints,
-            "sensed_contacts": result.sensed_contacts,
-            "warnings": result.warnings,
-            "log": str(log.path) if log.created else None,
-            "log_rows": rows,
-        },
-        args.json,
-    )
+    summary = {
+        "hand": hand.name,
+        "source": source.description,
+        "cycles": result.cycles,
+        "ramp_cycles": result.ramp_cycles,
+        "stopped_by": result.stopped_by,
+        "stop_reason": source.stop_reason,
+        "limit_events": result.limit_events,
+        "read_failures": result.read_failures,
+        "median_cycle_ms": result.median_cycle_ms,
+        "closed_on_load": result.held_joints,
+        "sensed_contacts": result.sensed_contacts,
+        "warnings": result.warnings,
+        "log": str(log.path) if log.created else None,
+        "log_rows": rows,
+    }
+    if isinstance(source, SimulationSource):
+        summary.update(grasp_summary(hand, source))
+    _shared.print_summary(summary, args.json)
     return 0

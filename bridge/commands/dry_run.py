@@ -34,6 +34,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from bridge.buses.mock import ManualClock
     from bridge.drive import DriveConfig, Driver, bus_for
+    from bridge.grasp_report import grasp_summary
     from bridge.handfile import load_hand
     from bridge.jointmap import JointMap
     from bridge.obstacle import SimObstacle
@@ -96,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
         "log": str(log.path) if log.created else None,
         "log_rows": rows,
     }
-    summary.update(_grasp(source))
+    summary.update(grasp_summary(hand, source))
     m = source.metrics()
     summary.update(grasped=m.grasped, lifted=m.lifted, simulation_passed=m.passed)
     _shared.print_summary(summary, args.json)
@@ -107,15 +108,3 @@ def _phase(source) -> str:
     from sim.names import PHASES
 
     return PHASES[int(source.state.phase[0])]
-
-
-def _grasp(source) -> dict:
-    """What the simulation says about the grasp at the end (object height, contacts)."""
-    from sim.names import HAND_PARTICLES, OBJECT_INDEX
-
-    s = source.state
-    contacts = [n for n, c in zip(HAND_PARTICLES, s.collided[0, : len(HAND_PARTICLES)], strict=True) if c]
-    return {
-        "object_rise_m": float(s.pos[0, OBJECT_INDEX, 1] - source.model.object_start[0, 1]),
-        "hand_contacts": contacts,
-    }

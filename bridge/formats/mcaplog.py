@@ -12,7 +12,7 @@ file was created plus the row's ``t``):
   object, ``ns`` the particle's name, sized by its radius, red while in contact;
 - ``/graspbridge/row`` (``diagnostic_msgs/msg/DiagnosticArray``): every other column, key and value
   exactly as the CSV writes them (``t``, ``phase``, the contacts, a drive's goal/pos/load/ok per
-  servo, ``cycle_ms``, ``late_ms``, ``event``).
+  servo, ``q_meas`` per joint, ``limits``, ``cycle_ms``, ``late_ms``, ``event``).
 
 The sidecar's content is the metadata record ``graspbridge`` (each key's value as JSON), written
 when the file is created, with ``graspbridge.clock`` (``t0_ns``: the wall clock the stamps start
