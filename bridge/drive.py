@@ -48,6 +48,7 @@ from .drivelog import CycleRecord, DriveLogWriter
 from .errors import BridgeError, BusError, LogWriteError, PortError
 from .guard import StopRequested, TorqueGuard, stop_behind
 from .handfile import Hand
+from .health import problems as health_problems
 from .holds import ContactHolds
 from .jointmap import JointMap
 from .progress import Progress
@@ -209,6 +210,33 @@ class Driver:
                 events.append(msg)
         return "; ".join(events)
 
+    def _read_health(self) -> tuple[dict[int, Reading], dict[int, float | None]]:
+        """Every servo's temperature and input voltage: one health-block read per bus."""
+        temperatures: dict[int, Reading] = {}
+        volts: dict[int, float | None] = {}
+        for name, bus in self.buses.items():
+            t, v = bus.read_health(self._ids_on[name])
+            temperatures.update(t)
+            volts.update(v)
+        return temperatures, volts
+
+    def _check_servo_health(
+        self, temperatures: Mapping[int, Reading], volts: Mapping[int, float | None]
+    ) -> str:
+        """Temperature and voltage out of the hand's ``health`` limits: raise DriveFaultError to stop,
+        or (``on_fault="warn"``) return a warning event, once per servo and kind."""
+        events = []
+        for sid, what in health_problems(self.hand.health, temperatures, volts):
+            if self.config.on_fault == "stop":
+                raise self._fault(what, sid)
+            kind = what.split(" ", 1)[0]
+            if (sid, kind) not in self._warned:
+                self._warned.add((sid, kind))
+                msg = f"{self.hand.servo(sid).describe()}: {what} (continuing: on_fault=warn)"
+                self.result.warnings.append(msg)
+                events.append(msg)
+        return "; ".join(events)
+
     def _check_stale(self, positions: Mapping[int, Reading], now: float) -> None:
         """Stop (DriveFaultError) for a servo whose last fresh position is ``stale_limit_s`` old."""
         for sid, r in positions.items():
@@ -233,6 +261,7 @@ class Driver:
         late_ms: float,
         event: str,
         limits: int = 0,
+        health: tuple[dict[int, Reading], dict[int, float | None]] | None = None,
     ) -> None:
         if self.log is None:
             return
@@ -252,6 +281,8 @@ class Driver:
                     event=event,
                     q_meas=self.holds.measured(positions, q),
                     limits=limits,
+                    temperatures=None if health is None else {s: r.value for s, r in health[0].items()},
+                    volts=None if health is None else health[1],
                 )
             )
         except OutputError as err:
@@ -449,10 +480,13 @@ class Driver:
             result.limit_events += len(limited.events)
             self._write(limited.goals)
             positions, loads = self._read(target.phase)
+            health = self._read_health() if (result.cycles + 1) % self.hand.health.every == 0 else None
             cycle_ms = (self.clock() - c0) * 1000.0
             result.cycle_ms.append(cycle_ms)
             events = [str(e) for e in limited.events if e.kind != "speed"]
             events.append(self._check_health(positions, loads, self.clock()))
+            if health is not None:
+                events.append(self._check_servo_health(*health))
             if target.phase in ("close", "lift", "carry"):
                 events.extend(self.holds.update(positions, loads, q))
             self.source.sense(*self.holds.sensed())
@@ -467,6 +501,7 @@ class Driver:
                 late,
                 "; ".join(e for e in events if e),
                 limits=len(limited.events),
+                health=health,
             )
             result.cycles += 1
             if self.progress:

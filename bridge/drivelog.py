@@ -10,7 +10,9 @@ Columns, in order:
   them as ``unmeasured_joints``),
 - per servo ID, in hand-file order: ``goal.<id>`` (ticks written), ``pos.<id>`` (ticks read back),
   ``load.<id>`` (the model's load/current units), ``ok.<id>`` (1 = fresh read this cycle, 0 = failed;
-  then pos/load are empty, never a stale value),
+  then pos/load are empty, never a stale value), ``temp.<id>`` (°C) and ``volt.<id>`` (V): the servo's
+  health, on the cycles that read it (every ``health.every``; empty on the others and when the read
+  failed),
 - ``limits``: how many joint, servo and speed limits clamped this cycle's goals (the summary's
   ``limit_events`` is their sum; the event column names only the joint and servo clamps, as the
   speed clamps are many on every fast move),
@@ -50,7 +52,7 @@ FORMAT = "graspbridge-drive-log"
 def columns(servo_ids: Sequence[int], measured_joints: Sequence[str] = ()) -> list[str]:
     cols = ["t", "phase", *(f"q.{j}" for j in JOINTS), *(f"q_meas.{j}" for j in measured_joints)]
     for sid in servo_ids:
-        cols += [f"goal.{sid}", f"pos.{sid}", f"load.{sid}", f"ok.{sid}"]
+        cols += [f"goal.{sid}", f"pos.{sid}", f"load.{sid}", f"ok.{sid}", f"temp.{sid}", f"volt.{sid}"]
     cols += ["limits", "cycle_ms", "late_ms", "event"]
     return cols
 
@@ -70,6 +72,8 @@ class CycleRecord:
     event: str = ""
     q_meas: Sequence[float] | None = None  # (25,) measured joint angles, NaN = not measured this cycle
     limits: int = 0  # limit clamps of this cycle's goals (speed included)
+    temperatures: dict[int, int | None] | None = None  # °C, on the cycles that read health
+    volts: dict[int, float | None] | None = None  # V, likewise
 
 
 class DriveLogWriter:
@@ -127,6 +131,9 @@ class DriveLogWriter:
             pos = rec.positions.get(sid)
             load = rec.loads.get(sid)
             row += [rec.goals.get(sid), pos, load if pos is not None else None, int(pos is not None)]
+            temps, volts = rec.temperatures or {}, rec.volts or {}
+            volt = volts.get(sid)
+            row += [temps.get(sid), None if volt is None else round(volt, 2)]
         row += [rec.limits, round(rec.cycle_ms, 4), round(rec.late_ms, 4), rec.event]
         return row
 

@@ -28,6 +28,9 @@ Top-level keys (units: rad, rad/s, ticks)::
         calibration: {zero: 2048, direction: 1, min: 1500, max: 3500}
         load_threshold: 300      # optional; model's load units (below); "closed on contact" above it
         speed_limit: 2.0         # optional; overrides the top-level speed_limit for this servo
+    health:                      # optional; servo temperature and input voltage (bridge.health)
+      every: 50                  # cycles between two health reads (default 50)
+      max_temperature: 60        # °C (default 60); min_voltage / max_voltage: V (default: none)
 
 ``buses.<name>``
     ``protocol``: one of ``dynamixel1``, ``dynamixel2``, ``feetech-sts``, ``feetech-scs``, ``mock``.
@@ -107,6 +110,8 @@ from sim.names import FINGERS, JOINT_INDEX, JOINTS, PALM_JOINTS, finger_joints
 
 from .buses.base import SYNC_READ_MODES
 from .errors import HandFileError
+from .health import MAX_EVERY as MAX_HEALTH_EVERY
+from .health import HealthLimits
 from .model_data import ModelParser
 from .servo_models import FAMILIES, MODELS, PROTOCOLS, ServoModel
 
@@ -129,7 +134,7 @@ JOINT_GROUPS: Mapping[str, tuple[str, ...]] = MappingProxyType(
     {"palm": PALM_JOINTS, **{f: finger_joints(f) for f in FINGERS}}
 )
 
-_TOP_KEYS = ("name", "speed_limit", "models", "buses", "joints", "unmapped", "servos")
+_TOP_KEYS = ("name", "speed_limit", "models", "buses", "joints", "unmapped", "servos", "health")
 _BUS_KEYS = ("protocol", "port", "baud", "sync_read")
 _SERVO_KEYS = (
     "id",
@@ -209,6 +214,7 @@ class Hand:
     joint_limits: Mapping[str, tuple[float, float]]  # rad, for every mapped joint
     unmapped: tuple[str, ...]
     speed_limit: float  # rad/s at the shaft, the file's default
+    health: HealthLimits = field(default_factory=HealthLimits)  # the health: section (bridge.health)
     _by_id: Mapping[int, ServoSpec] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -396,6 +402,7 @@ class _Validator:
         if "speed_limit" in data:
             speed = self.number(data["speed_limit"], "speed_limit", positive=True) or DEFAULT_SPEED_LIMIT
 
+        health = self.health(data.get("health"))
         self.known_models = self.models(data.get("models"))
         buses = self.buses(data.get("buses"))
         limits = self.joint_limits(data.get("joints"))
@@ -414,7 +421,33 @@ class _Validator:
             joint_limits=MappingProxyType({j: limits[j] for j in JOINTS if j in limits}),
             unmapped=tuple(j for j in JOINTS if j in unmapped),
             speed_limit=speed,
+            health=health,
         )
+
+    def health(self, value: Any) -> HealthLimits:
+        """The ``health:`` section (``bridge.health``); defaults where it is left out."""
+        if value is None:
+            return HealthLimits()
+        raw = self.mapping(value, "health")
+        if raw is None:
+            return HealthLimits()
+        self.unknown_keys(raw, ("every", "max_temperature", "min_voltage", "max_voltage"), "health.")
+        out: dict[str, Any] = {}
+        if "every" in raw:
+            every = self.integer(raw["every"], "health.every")
+            if every is not None and not 1 <= every <= MAX_HEALTH_EVERY:
+                self.problem("health.every", f"must be 1..{MAX_HEALTH_EVERY} cycles, got {every}")
+            elif every is not None:
+                out["every"] = every
+        for key in ("max_temperature", "min_voltage", "max_voltage"):
+            if key in raw:
+                v = self.number(raw[key], f"health.{key}", positive=True)
+                if v is not None:
+                    out[key] = v
+        lo, hi = out.get("min_voltage"), out.get("max_voltage")
+        if lo is not None and hi is not None and not lo < hi:
+            self.problem("health.max_voltage", f"must be > health.min_voltage {lo:g}, got {hi:g}")
+        return HealthLimits(**out)
 
     def raise_if_any(self) -> None:
         if self.problems:

@@ -23,6 +23,11 @@ are the formula of its scheme with the model's present-block length L (bridge.wi
 14 + N + 8 + N (L + 4), sync 14 + N + N (11 + L), single N (14 + 11 + L) on Protocol 2.0, plus the
 sync write of the goals.
 
+Each row also times the health read a drive makes every --health-every cycles (default 50, the hand
+file's ``health.every``): one read of each servo's health block (input voltage through temperature,
+2 or 3 bytes), by the same scheme; "health ms" is one such read, "+ms/cycle" its share of every
+cycle, and its bytes are checked against the same formula with the health block's length.
+
 Targets: bytes equal to the minimum; under 1 ms per cycle over a pty (no wire timing); with wire
 timing at 1 Mbaud and 25 servos on dynamixel2 and feetech-sts, at least 90 % of the wire maximum;
 25 XL330 at 1 Mbaud with the factory return delay (--return-delay-us 500) at most 8 ms a cycle by
@@ -44,11 +49,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from bridge.buses.health import health_block
 from bridge.buses.present import present_block
 from bridge.buses.registry import create_bus
 from bridge.errors import BridgeError
 from bridge.servo_models import ServoModel, get_model
-from bridge.wire.sizes import READ_SCHEMES, drive_cycle_bytes, drive_cycle_time_s
+from bridge.wire.sizes import READ_SCHEMES, drive_cycle_bytes, drive_cycle_time_s, read_cycle_bytes
 
 PROTOCOLS = ("dynamixel2", "dynamixel1", "feetech-sts", "feetech-scs")
 DEFAULT_MODEL = {
@@ -139,6 +145,7 @@ def bench(
     model: str | None = None,
     return_delay_us: int = 0,
     read: str = "model",
+    health_every: int = 50,
 ) -> dict:
     """Run ``cycles`` cycles on servos 1..n and measure them.
 
@@ -167,8 +174,22 @@ def bench(
         moved = bus.stats.bytes_written + bus.stats.bytes_read
         retries = bus.stats.retries
         scheme = bus.read_scheme()
+        # the health read a drive makes every health_every cycles, timed on its own
+        bus.reset_stats()
+        health_times = []
+        health_reads = max(cycles // health_every, 5)
+        for _ in range(health_reads):
+            t0 = time.perf_counter()
+            temperatures, _ = bus.read_health()
+            health_times.append(time.perf_counter() - t0)
+            failed += sum(not r.ok for r in temperatures.values())
+        health_bytes = (bus.stats.bytes_written + bus.stats.bytes_read) / health_reads
+        retries += bus.stats.retries
     block = present_block(record).length
     minimum = drive_cycle_bytes(protocol, n, scheme, block)
+    health_len = health_block(record).length  # type: ignore[union-attr]
+    health_min = read_cycle_bytes(protocol, n, health_len, scheme)
+    health_ms = 1000 * statistics.median(health_times)
     per_cycle = moved / cycles
     median_s = statistics.median(times)
     wire_max = 1.0 / drive_cycle_time_s(protocol, n, baud, return_delay_us * 1e-6, scheme, block)
@@ -188,7 +209,12 @@ def bench(
         "p90_ms": 1000 * sorted(times)[int(0.9 * (len(times) - 1))],
         "bytes_per_cycle": per_cycle,
         "min_bytes_per_cycle": minimum,
-        "bytes_ok": per_cycle == minimum,
+        "bytes_ok": per_cycle == minimum and health_bytes == health_min,
+        "health_every": health_every,
+        "health_ms": health_ms,
+        "health_ms_per_cycle": health_ms / health_every,
+        "health_bytes": health_bytes,
+        "health_min_bytes": health_min,
         "failed_reads": failed,
         "retries": retries,
     }
@@ -197,7 +223,7 @@ def bench(
 def _table(results: list[dict], wire_timing: bool = False) -> str:
     head = (
         f"{'protocol':<12} {'read':<6} {'N':>3} {'cycles':>6} {'median ms':>9} {'p90 ms':>7} "
-        f"{'bytes/cycle':>11} {'minimum':>7}"
+        f"{'bytes/cycle':>11} {'minimum':>7} {'health ms':>9} {'+ms/cycle':>9} {'health B':>8} {'min':>5}"
     )
     if wire_timing:
         head += f" {'Hz':>7} {'wire max':>8} {'of max':>6}"
@@ -209,6 +235,8 @@ def _table(results: list[dict], wire_timing: bool = False) -> str:
         lines.append(
             f"{r['protocol']:<12} {r['read']:<6} {r['servos']:>3} {r['cycles']:>6} {r['median_ms']:>9.3f} "
             f"{r['p90_ms']:>7.3f} {r['bytes_per_cycle']:>11.1f} {r['min_bytes_per_cycle']:>7}"
+            f" {r['health_ms']:>9.3f} {r['health_ms_per_cycle']:>9.4f} {r['health_bytes']:>8.1f}"
+            f" {r['health_min_bytes']:>5}"
             + (
                 f" {r['achieved_hz']:>7.1f} {r['wire_max_hz']:>8.1f} {100 * r['fraction_of_wire_max']:>5.1f}%"
                 if wire_timing
@@ -246,13 +274,16 @@ def main(argv: list[str] | None = None, out: Callable[[str], object] = print) ->
         default="model",
         help="how present blocks are read (default: as the model data says; all: every scheme)",
     )
+    parser.add_argument(
+        "--health-every", type=int, default=50, help="cycles between two health reads (default 50)"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     protocols = args.protocol or list(PROTOCOLS)
     if args.port and len(protocols) != 1:
         parser.error("--port speaks one protocol: give exactly one --protocol")
-    if args.servos < 1 or args.cycles < 1:
-        parser.error("--servos and --cycles must be at least 1")
+    if args.servos < 1 or args.cycles < 1 or args.health_every < 1:
+        parser.error("--servos, --cycles and --health-every must be at least 1")
     results = []
     try:
         for protocol in protocols:
@@ -264,6 +295,7 @@ def main(argv: list[str] | None = None, out: Callable[[str], object] = print) ->
                     "model": model,
                     "return_delay_us": args.return_delay_us,
                     "read": read,
+                    "health_every": args.health_every,
                 }
                 if args.port:
                     results.append(bench(protocol, args.port, args.servos, args.cycles, **kw))

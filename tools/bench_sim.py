@@ -65,7 +65,7 @@ def _steps_only(par, s, n, w, steps):
         x, y = s, n
         for k in range(steps):
             if k < p.steps:
-                scenario_step(p, x, y, b, w, None)
+                scenario_step(p, x, y, b, w, None, None)
             else:
                 copy_scenario(x, y, b)
             x, y = y, x

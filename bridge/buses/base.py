@@ -35,6 +35,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
+from bridge.buses.health import health_block
 from bridge.buses.present import present_block
 from bridge.buses.serialport import port_error
 from bridge.errors import BusError, BusTimeoutError, PortError, SafetyError, ServoFaultError
@@ -142,6 +143,7 @@ SYNC_READ_MODES = ("auto", "on", "off")  # a bus's ``sync_read`` setting (hand f
 
 
 PRESENT_BLOCK = "present block"  # the plan name of ``read_present`` (no register has a space in its name)
+HEALTH_BLOCK = "health block"  # the plan name of ``read_health``
 _MAX_PLANS = 64  # cached transaction plans per bus (callers use a handful of ID sets)
 
 
@@ -471,6 +473,30 @@ class Bus(ABC):
                 out_loads[sid] = load_reading if block.load is not None else self._no_load(sid)
         return positions, {sid: out_loads[sid] for sid in wanted if sid in out_loads}
 
+    def read_health(
+        self, ids: Iterable[int] | None = None
+    ) -> tuple[dict[int, Reading], dict[int, float | None]]:
+        """Present temperature (°C) and input voltage of each servo (default: all) from ONE read of
+        its model's health block (``buses.health``: one sync read per block where the protocol and
+        model have it, else one READ per servo, re-tried like ``read_register``). Returns
+        ({id: temperature Reading}, {id: voltage in V}: the float, or None when the read failed);
+        a model without a health block is left out of both."""
+        self._require_open()
+        ids = [sid for sid in self._check_ids(ids) if health_block(self.servos[sid]) is not None]
+        if not ids:
+            return {}, {}
+        raw = self._read_plan(self._plan(HEALTH_BLOCK, ids), ids, None)
+        temperatures: dict[int, Reading] = {}
+        volts: dict[int, float | None] = {}
+        for sid in ids:
+            r = raw[sid]
+            if r.ok:
+                v, c = health_block(self.servos[sid]).split(r.value)  # type: ignore[union-attr, arg-type]
+                temperatures[sid], volts[sid] = replace(r, value=c), v
+            else:
+                temperatures[sid], volts[sid] = r, None
+        return temperatures, volts
+
     def _no_load(self, sid: int) -> Reading:
         model = self.servos[sid]
         why = "has no load register" if model.load_register is None else "has its load too far from position"
@@ -686,9 +712,17 @@ class Bus(ABC):
         return names or ("hardware error",)
 
     def _reg_of(self, sid: int, name: str) -> Register:
-        """Servo ``sid``'s register called ``name``, or its present block for ``PRESENT_BLOCK``."""
+        """Servo ``sid``'s register called ``name``, or its present block for ``PRESENT_BLOCK`` (its
+        health block for ``HEALTH_BLOCK``)."""
         model = self.servos[sid]
-        return present_block(model).register if name == PRESENT_BLOCK else model.reg(name)
+        if name == PRESENT_BLOCK:
+            return present_block(model).register
+        if name == HEALTH_BLOCK:
+            block = health_block(model)
+            if block is None:
+                raise KeyError(f"{model.name} has no voltage and temperature registers side by side")
+            return block.register
+        return model.reg(name)
 
     def _groups(self, name: str, ids: Iterable[int]) -> dict[tuple[int, int], list[int]]:
         """Servos grouped by where the named item lives (address, size): one sync op per group."""

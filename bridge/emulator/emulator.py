@@ -373,6 +373,8 @@ class Emulator:
                 servo = self._servos[e.servo_id]  # validated at construction
                 if e.kind == "dead":
                     servo.dead = True
+                elif e.kind == "heat":
+                    servo.heat()
                 else:
                     servo.trigger(e.kind)
 

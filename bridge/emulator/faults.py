@@ -15,6 +15,9 @@ Syntax: comma-separated items, whitespace ignored::
                        Alert bit, torque off if Shutdown has the bit; P1/Feetech status bit 0x20, torque off
     overheat=ID@N      the same with overheating (P2 bit 2, P1/Feetech 0x04; temperature reads 85 °C)
     voltage=ID@N       the same with input voltage (P2 bit 0, P1/Feetech 0x01)
+    heat=ID@N          servo ID starts to heat up from packet N (or T s): its present temperature rises
+                       by HEAT_RATE_C_S (°C/s, servo.py; hours of a stalled servo made seconds) until the
+                       firmware's own limit, where it reports overheating as overheat= does
     vanish@N, vanish@Ts  the port goes away: the emulator closes the pty
 
 Packets are counted over the whole bus, every instruction packet (sync writes included). Rates apply
@@ -34,7 +37,7 @@ from sim.infra.errors import ConfigError
 from ..errors import BridgeError
 
 RATE_KINDS = ("drop", "corrupt", "late")
-SERVO_KINDS = ("dead", "overload", "overheat", "voltage")
+SERVO_KINDS = ("dead", "overload", "overheat", "voltage", "heat")
 Fate = Literal["ok", "drop", "corrupt", "late"]
 
 

@@ -32,6 +32,11 @@ from .spec import EmulatedServoSpec
 # Fault kinds -> (Protocol 2.0 Hardware Error Status bit, Protocol 1.0 / Feetech status error bit).
 FAULT_BITS = {"voltage": (0x01, 0x01), "overheat": (0x04, 0x04), "overload": (0x20, 0x20)}
 OVERHEAT_TEMPERATURE = 85  # °C reported after an overheat fault
+# A heating servo (``heat``): its temperature rises this fast, °C/s -- a stalled servo warms over
+# minutes; a test has seconds. At OVERHEAT_TEMPERATURE the firmware reports overheating (the
+# e-manual's Temperature Limit: "the Overheating Error Bit (0x04) in the Hardware Error Status (70)
+# will be set" when Present Temperature exceeds it; AX/Feetech status bit 0x04).
+HEAT_RATE_C_S = 20.0
 HISTORY = 100_000  # writes and goals remembered per servo (the oldest are forgotten)
 
 
@@ -130,6 +135,7 @@ class EmulatedServo:
         self._load = 0
         self._block: tuple[int, int, int] | None = None  # (tick, side, load)
         self._fault_bits = 0  # P1/Feetech status error bits latched by a fault
+        self._heating: tuple[float, float] | None = None  # (start time, start °C) of a heat-up
         self.dead = False
         self.pending_write: tuple[int, bytes] | None = None  # REG_WRITE waiting for ACTION
         # the last ``history`` writes and goals (a long drive would otherwise fill memory); every
@@ -263,6 +269,8 @@ class EmulatedServo:
     def _advance(self, now: float | None = None) -> None:
         """Bring the shaft and the present-value registers up to ``now`` (monotonic s)."""
         now = self._clock() if now is None else now
+        if self._heating is not None:
+            self._heat_to(now)
         dt = now - self._t
         self._t = max(now, self._t)
         velocity = 0.0
@@ -580,11 +588,29 @@ class EmulatedServo:
                 self._set("torque_enable", 0)
             self._advance()
 
+    def heat(self, rate_c_s: float = HEAT_RATE_C_S) -> None:
+        """Start heating up from now: the present temperature rises by ``rate_c_s`` °C/s until the
+        firmware reports overheating at OVERHEAT_TEMPERATURE (see ``trigger``)."""
+        with self._lock:
+            self._advance()
+            self._heat_rate = float(rate_c_s)
+            self._heating = (self._clock(), float(self._get("present_temperature")))
+
+    def _heat_to(self, now: float) -> None:
+        start, t0 = self._heating  # type: ignore[misc]
+        temperature = t0 + self._heat_rate * max(now - start, 0.0)
+        if temperature >= OVERHEAT_TEMPERATURE:
+            self._heating = None
+            self.trigger("overheat")
+        else:
+            self._set("present_temperature", int(temperature))
+
     def clear_fault(self) -> None:
         """Clear latched hardware faults (as a power cycle would); torque stays off."""
         with self._lock:
             self._advance()
             self._fault_bits = 0
+            self._heating = None
             if self.model.has("hardware_error_status"):
                 self._set("hardware_error_status", 0)
             self._set("present_temperature", self.facts.power_on.get("present_temperature", 30))

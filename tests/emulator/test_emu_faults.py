@@ -228,3 +228,23 @@ def test_vanish_on_demand(p2):
     emu.vanish()
     assert emu.vanished and not os.path.exists(emu.port)
     emu.stop()  # still safe
+
+
+def test_a_heating_servo_warms_over_time_then_reports_overheating(emulator, clock, dxl_port):
+    """heat=ID@WHEN: the present temperature rises by HEAT_RATE_C_S from where it was; at the
+    overheat temperature the firmware sets its overheating bit (and Shutdown turns torque off)."""
+    from bridge.emulator.servo import HEAT_RATE_C_S, OVERHEAT_TEMPERATURE
+
+    assert str(parse_faults("heat=3@2.5s").events[0]) == "heat=3@2.5s"
+    emu = emulator((1, "xl330-m288"), "dynamixel2", clock=clock, faults="heat=1@3")
+    port, ph = dxl_port(emu.port), PacketHandler(2.0)
+    emu.servo(1).set_reg("present_temperature", 40)
+    assert ph.write1ByteTxRx(port, 1, 64, 1) == (COMM_SUCCESS, 0)  # packet 1
+    assert ph.read1ByteTxRx(port, 1, 146) == (40, COMM_SUCCESS, 0)  # packet 2
+    assert ph.read1ByteTxRx(port, 1, 146) == (40, COMM_SUCCESS, 0)  # packet 3: the heat-up starts
+    clock.advance(1.0)
+    assert ph.read1ByteTxRx(port, 1, 146) == (int(40 + HEAT_RATE_C_S), COMM_SUCCESS, 0)
+    clock.advance((OVERHEAT_TEMPERATURE - 40) / HEAT_RATE_C_S)
+    assert ph.read1ByteTxRx(port, 1, 146) == (OVERHEAT_TEMPERATURE, COMM_SUCCESS, 0x80)
+    assert ph.read1ByteTxRx(port, 1, 70) == (0x04, COMM_SUCCESS, 0x80)  # overheating
+    assert ph.read1ByteTxRx(port, 1, 64) == (0, COMM_SUCCESS, 0x80)  # XL330 Shutdown 53 has bit 2

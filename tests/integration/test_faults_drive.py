@@ -223,16 +223,23 @@ def test_one_cycle_costs_one_sync_write_and_one_sync_read(hand_name):
     scheme = "fast" if protocol == "dynamixel2" else "sync"
     assert holder["bus"].read_scheme() == scheme
     per_cycle = sync_write_bytes(protocol, n, pos_len) + read_cycle_bytes(protocol, n, block_len, scheme)
-    # Every cycle without a retry is exactly one sync write and one sync read. (On a loaded machine
-    # an in-process emulator can rarely miss a reply timeout; that cycle then carries its retry, which
-    # is correct behaviour, and is left out of the count. Nearly all cycles must be clean.)
-    clean = 0
+    # Every cycle without a retry is exactly one sync write and one sync read, and every
+    # health.every-th (50 by default) one more sync read: the health block (voltage through
+    # temperature, 3 bytes on the X series, 2 on Feetech). (On a loaded machine an in-process
+    # emulator can rarely miss a reply timeout; that cycle then carries its retry, which is correct
+    # behaviour, and is left out of the count. Nearly all cycles must be clean.)
+    health_len = 3 if protocol == "dynamixel2" else 2
+    with_health = per_cycle + read_cycle_bytes(protocol, n, health_len, scheme)
+    assert hand.health.every == 50
+    clean = healthy = 0
     for k in range(10, 60):
         (b0, p0, r0), (b1, p1, r1) = marks[k], marks[k + 1]
         if r1 == r0:
-            assert (b1 - b0, p1 - p0) == (per_cycle, 2), f"cycle {k}"
+            cost = (b1 - b0, p1 - p0)
+            assert cost in ((per_cycle, 2), (with_health, 3)), f"cycle {k}"
+            healthy += cost == (with_health, 3)
             clean += 1
-    assert clean >= 45
+    assert clean >= 45 and healthy <= 1 and (healthy == 1 or clean < 50)
 
 
 def _cycles_showing(hand: Hand, sid: int, ticks: int, upto: int) -> set[int]:

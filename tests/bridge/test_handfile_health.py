@@ -1,0 +1,53 @@
+"""The hand file's health: section (bridge.health): defaults, values, and every bad value named with
+file:line and field."""
+
+import pytest
+from test_handfile import BASE, line_of
+from test_handfile import problems as hand_problems
+
+from bridge.buses.base import Reading
+from bridge.handfile import parse_hand
+from bridge.health import DEFAULT_EVERY, DEFAULT_MAX_TEMPERATURE_C, HealthLimits, problems
+
+
+def test_defaults_when_the_section_is_left_out():
+    h = parse_hand(BASE, "hand.yaml").health
+    assert h == HealthLimits(DEFAULT_EVERY, DEFAULT_MAX_TEMPERATURE_C, None, None)
+    assert (DEFAULT_EVERY, DEFAULT_MAX_TEMPERATURE_C) == (50, 60.0)
+
+
+def test_values_are_read():
+    text = BASE + "health: {every: 7, max_temperature: 65, min_voltage: 6.5, max_voltage: 8.4}\n"
+    assert parse_hand(text, "hand.yaml").health == HealthLimits(7, 65.0, 6.5, 8.4)
+
+
+@pytest.mark.parametrize(
+    ("section", "field", "message"),
+    [
+        ("{every: 0}", "health.every", "must be 1..100000 cycles, got 0"),
+        ("{every: 2.5}", "health.every", "must be an integer, got 2.5"),
+        ("{max_temperature: -3}", "health.max_temperature", "must be > 0, got -3"),
+        ("{min_voltage: 7, max_voltage: 6}", "health.max_voltage", "must be > health.min_voltage 7, got 6"),
+        ("{volts: 5}", "health.volts", "unknown key; expected one of: every, max_temperature"),
+        ("[50]", "health", "must be a mapping, got list"),
+    ],
+)
+def test_bad_values_are_named_with_their_line(section, field, message):
+    text = BASE + f"health: {section}\n"
+    (line,) = hand_problems(text)
+    assert line.startswith(f"hand.yaml:{line_of(text, 'health:')}: {field}: {message}")
+
+
+def _t(value, ok=True):
+    return Reading(value if ok else None, ok, 0.0 if ok else None)
+
+
+def test_problems_are_the_servos_past_a_limit_and_a_failed_read_is_none():
+    limits = HealthLimits(10, 60.0, 6.0, 8.4)
+    temps = {1: _t(60), 2: _t(61), 3: _t(None, ok=False), 4: _t(30)}
+    volts = {1: 7.0, 2: 7.0, 3: None, 4: 5.9}
+    assert problems(limits, temps, volts) == [
+        (2, "temperature 61 °C > health.max_temperature 60 °C"),
+        (4, "input voltage 5.9 V < health.min_voltage 6 V"),
+    ]
+    assert problems(limits, {1: _t(40)}, {1: 8.5}) == [(1, "input voltage 8.5 V > health.max_voltage 8.4 V")]
