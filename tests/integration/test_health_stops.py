@@ -100,10 +100,10 @@ def test_on_fault_warn_warns_once_per_servo_and_goes_on(tmp_path, capsys):
     assert len(events) == 1
 
 
-def test_a_failed_health_read_decides_nothing(tmp_path, capsys):
-    """Every health read of servo 2 lost (a dead servo answers nothing; here the whole link drops
-    replies at random): a temperature is only ever logged from a fresh read, and no stop comes from
-    a read that failed."""
+def test_lost_health_reads_are_logged_empty_and_do_not_stop_the_run(tmp_path, capsys):
+    """A link that drops a fifth of the replies: health reads that fail after their retries are
+    logged empty (the value is the emulator's 30 °C whenever one is logged), and the run goes on.
+    (That a failed reading is never judged is tested on ``bridge.health.problems`` directly.)"""
     hand_arg, hand = _hand(tmp_path, "{every: 5, max_temperature: 45}")
     log = tmp_path / "f.csv"
     with Emulator.from_hand(hand, faults="drop=0.2,seed=3") as emu:
@@ -111,4 +111,5 @@ def test_a_failed_health_read_decides_nothing(tmp_path, capsys):
         capsys.readouterr()
     assert code == 0
     rows = read_csv_log(log)
-    assert all(v in ("", "30") for v in rows.column("temp.2"))
+    temps = rows.column("temp.2")
+    assert all(v in ("", "30") for v in temps) and "30" in temps
