@@ -203,3 +203,29 @@ def test_a_failed_read_leaves_q_meas_empty_never_an_old_value(tmp_path):
             assert v == ""
         elif o == "1":
             assert v != ""
+
+
+def test_a_recording_driven_dry_run_takes_the_sensed_contacts_too(tmp_path):
+    """The motion-capture source is the same simulation source: a recorded grasp on a bigger real
+    object is stopped by load, and the simulation holds those joints and counts their phalanges in
+    contact until the recorded hand lets go."""
+    from sim.scenario import with_overrides
+
+    scenario = with_overrides(load_scenario("default"), {"motion.file": "grasp_joints.csv"})
+    source = Watched(scenario)
+    _hand, result, _log = _dry_run(tmp_path, "mock25", 0.004, source)
+    assert result.sensed_contacts and result.held_joints
+    # the thumb is held: a stretch of the grasp where its joint stays put and its phalanges count as
+    # in contact while the simulated object is millimetres away from them (the real one is bigger)
+    j = "thumb_proximal_x"
+    assert j in result.held_joints
+    carried = carried_particles(j)
+    sensed = [
+        k
+        for k, (phase, _q, col, gap) in enumerate(source.rows)
+        if phase != 4 and all(col[i] for i in carried) and min(gap[i] for i in carried) > 0.002
+    ]
+    assert len(sensed) > 10
+    angles = {source.rows[k][1][JOINT_INDEX[j]] for k in sensed}
+    assert len(angles) <= 3  # held at the measured angle (a hold that ends and comes again moves it)
+    assert source.metrics().max_penetration < 1e-3
