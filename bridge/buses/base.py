@@ -403,27 +403,21 @@ class Bus(ABC):
 
     # ------------------------------------------------------------------ reads
     def read_positions(self, ids: Iterable[int] | None = None) -> dict[int, Reading]:
-        """Present position (ticks) of each servo (default: all): one sync-read request per cycle
-        where the protocol and model have it, else one READ per servo. Failed servos are re-tried
-        (only they) within the budget; good values from a partly failed sync read are kept."""
-        return self.read_register("present_position", ids)
+        """Present position (ticks) of each servo (default: all), from one read of its present block
+        (``read_present``): one sync-read request per cycle where the protocol and model have it,
+        else one READ per servo. Failed servos are re-tried (only they) within the budget; good
+        values from a partly failed sync read are kept. Reading the block, not the bare register,
+        gives every present-value read the same length, so a late reply of a load read can never
+        be taken for a position (and the other way round)."""
+        return self.read_present(ids, loads=())[0]
 
     def read_loads(self, ids: Iterable[int] | None = None) -> dict[int, Reading]:
         """Present load or current of each servo (the model's ``load_register``; signed, in
-        ``ServoModel.load_unit``), like ``read_positions``. A model with no load register gives
-        ``Reading(None, ok=False, error="... has no load register")``."""
+        ``ServoModel.load_unit``), from one read of its present block like ``read_positions``. A
+        model with no load register gives ``Reading(None, ok=False, error="... has no load
+        register")``."""
         ids = self._check_ids(ids)
-        out: dict[int, Reading] = {}
-        by_reg: dict[str, list[int]] = {}
-        for sid in ids:
-            name = self.servos[sid].load_register
-            if name is None:
-                out[sid] = Reading(None, False, None, error=f"{self.servos[sid].name} has no load register")
-            else:
-                by_reg.setdefault(name, []).append(sid)
-        for name, group in by_reg.items():
-            out.update(self.read_register(name, group))
-        return {sid: out[sid] for sid in ids}
+        return self.read_present(ids, loads=ids)[1]
 
     def read_present(
         self, ids: Iterable[int] | None = None, *, loads: Iterable[int] | None = None
@@ -440,9 +434,8 @@ class Bus(ABC):
         What this read guarantees, and what it does not:
 
         - A reply of another register is never decoded as this one, however late it comes: every
-          present-value read has the block's length and a status of any other length is skipped.
-          (``read_positions`` then ``read_loads`` on Feetech or Protocol 1.0 are two 2-byte reads
-          whose late replies CAN be taken for each other; the drive loop never makes them.)
+          present-value read (``read_positions`` and ``read_loads`` too) has the block's length and a
+          status of any other length is skipped.
         - A late reply to the same block from an earlier transaction cannot be told apart by its
           length. It is bounded in time: a reply that comes while its own transaction still waits is
           that transaction's answer (the same moment); after a transaction with a failed try the

@@ -31,10 +31,12 @@ SCHEME = {"dynamixel2": "fast", "dynamixel1": "single", "feetech-sts": "sync", "
 
 
 def cycle_bytes(protocol: str, n: int) -> int:
-    """Sync write of goal positions + a read of present positions by the model's scheme."""
+    """Sync write of goal positions + a read of present positions by the model's scheme: the read is
+    of the present block (position through load), so it has the length every present-value read
+    has and a late reply of a load read is never taken for a position."""
     width = 4 if protocol == "dynamixel2" else 2
     return sizes.sync_write_bytes(protocol, n, width) + sizes.read_cycle_bytes(
-        protocol, n, width, SCHEME[protocol]
+        protocol, n, sizes.PRESENT_BLOCK_LENGTH[protocol], SCHEME[protocol]
     )
 
 
@@ -63,10 +65,10 @@ def test_bytes_per_cycle_equal_the_protocol_minimum(protocol, n):
             # The other end of the wire agrees (it counts its output just after writing it).
             emu.wait_until(lambda: emu.counters["bytes_in"] + emu.counters["bytes_out"] >= total)
             assert emu.counters["bytes_in"] + emu.counters["bytes_out"] == total
-            if protocol == "dynamixel2":  # 14 + 5 N goals, 14 + N request, 8 + 8 N merged status
-                assert cycle_bytes(protocol, n) == 36 + 14 * n
+            if protocol == "dynamixel2":  # 14 + 5 N goals, 14 + N request, 8 + 14 N merged status
+                assert cycle_bytes(protocol, n) == 36 + 20 * n
             elif protocol == "feetech-sts":
-                assert cycle_bytes(protocol, n) == 16 + 12 * n
+                assert cycle_bytes(protocol, n) == 16 + 16 * n
 
 
 @pytest.mark.parametrize("protocol", list(MODEL))

@@ -14,6 +14,7 @@ import pytest
 from cli_helpers import one_error
 
 from bridge.cli import main
+from bridge.holds import SQUEEZE_RAD
 from bridge.jointmap import JointMap
 from bridge.viz import backend, plot
 from bridge.viz.runlog import read_run
@@ -83,8 +84,9 @@ def test_commanded_and_read_back_are_joint_angles_through_the_hand_map(logs):
         # the goal ticks, turned back into joints, are the asked joints to within a tick's worth
         tick = jmap.rad_per_tick[jmap.index[tr.id]]
         np.testing.assert_allclose(tr.commanded[carry], tr.target[carry], atol=2 * tick)
-        # and the reads follow them (a mock servo settles on its goal)
-        np.testing.assert_allclose(tr.read[-1], tr.commanded[-1], atol=0.05)
+        # and the reads follow them (a mock servo settles on its goal; a joint held by a load presses
+        # SQUEEZE_RAD beyond where the object stops its servos: the pair's other servo too)
+        np.testing.assert_allclose(tr.read[-1], tr.commanded[-1], atol=0.05 + SQUEEZE_RAD)
         assert not tr.stale.any()
     # the same numbers as the joint map gives for the logged ticks of one row
     row = len(run.t) // 2
