@@ -34,7 +34,7 @@ from .names import OBJECT_INDEX
 from .state import APPROACH, CARRY, CLOSE, LIFT, RELEASE
 
 RISE_SPEED = 0.005  # m/s: a held object is being lifted when the palm rises faster than this
-OPEN_RAD = 0.05  # rad: a recorded hand this much more open (mean over the flexions) lets go
+OPEN_RAD = 0.03  # rad: a recorded hand this much more open (mean over the flexions) lets go
 
 
 @jit(inline=True)

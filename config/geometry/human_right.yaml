@@ -9,10 +9,13 @@ phalanx_mass: 1.0   # kg, the paper's mass for every phalanx particle
 fingers:
   thumb:
     # On the lower, lateral edge of the palm. The base frame is turned 210° about the palm normal, so the
-    # open thumb points down and out (-y, +x) and flexing curls it forward and then up toward the
-    # fingers (opposition).
+    # open thumb points down and out (-y, +x), then tilted 0.6 rad (34°) about the palm's lateral axis,
+    # so it also stands forward out of the palm plane (the palmar abduction of a relaxed thumb) and
+    # flexing sweeps its tip across, in front of the palm, toward the fingertips (opposition). Without
+    # the tilt the tip curled in the palm plane and came no closer than 4 cm to the index tip: balls
+    # under 2 cm radius were out of the thumb's reach.
     base: [0.012, -0.032, 0.015]
-    base_rotation: [0.0, 0.0, 3.6652]
+    base_rotation: [-0.6, 0.0, 3.6652]
     proximal: {length: 0.040, radius: 0.011}
     intermediate: {length: 0.032, radius: 0.010}
   index:

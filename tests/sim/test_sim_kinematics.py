@@ -107,14 +107,22 @@ def test_abduction_turns_about_the_palm_normal(model, geom):
 
 def test_thumb_opposes_the_fingers(model, geom):
     rest = local_positions(model, model.joint_rest)[0]
-    # open thumb points down (−y) and out (+x): its base frame is turned 210° about the palm normal
+    # open thumb points down (−y) and out (+x) -- its base frame is turned 210° about the palm normal --
+    # and stands forward out of the palm plane: the frame is then tilted by −0.6 rad about the palm's
+    # lateral x axis, which takes (1/2, −√3/2, 0) to (1/2, −√3/2·cos 0.6, √3/2·sin 0.6)
     d = rest[P["thumb_proximal"]] - geom.base[0]
-    assert_allclose(d / np.linalg.norm(d), [0.5, -math.sqrt(3) / 2, 0.0], atol=1e-4)
-    # flexing curls it forward (+z) and then up toward the fingers (+y)
+    c, s = math.cos(0.6), math.sin(0.6)
+    assert_allclose(d / np.linalg.norm(d), [0.5, -math.sqrt(3) / 2 * c, math.sqrt(3) / 2 * s], atol=1e-4)
+    # flexing curls it up toward the fingers (+y), across the palm (−x) and further forward (+z)
     q = finger_q(thumb_proximal_x=1.2, thumb_intermediate_x=1.2)
-    bent = local_positions(model, q)[0, P["thumb_intermediate"]]
-    assert bent[2] > rest[P["thumb_intermediate"], 2] + 0.03
-    assert bent[1] > rest[P["thumb_intermediate"], 1] + 0.03
+    moved = local_positions(model, q)[0, P["thumb_intermediate"]] - rest[P["thumb_intermediate"]]
+    assert moved[1] > 0.05 and moved[0] < -0.02 and moved[2] > 0.01
+    # and opposes: flexed across the palm its tip meets the index tip (a pinch of a 1 cm ball needs
+    # the two sphere centres within 3.8 cm; the thumb's untilted frame never came within 4 cm)
+    q = finger_q(thumb_proximal_x=1.3, thumb_proximal_y=0.4, thumb_intermediate_x=0.4, index_proximal_x=1.6,
+                 index_intermediate_x=1.52)  # fmt: skip
+    tips = local_positions(model, q)[0]
+    assert np.linalg.norm(tips[P["thumb_intermediate"]] - tips[P["index_distal"]]) < 0.02
 
 
 def test_world_positions_apply_palm_rotation_then_translation(model):
