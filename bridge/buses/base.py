@@ -485,7 +485,8 @@ class Bus(ABC):
             r = raw[sid]
             if r.ok:
                 v, c = health_block(self.servos[sid]).split(r.value)  # type: ignore[union-attr, arg-type]
-                temperatures[sid], volts[sid] = replace(r, value=c), v
+                temperatures[sid] = Reading(c, True, r.time, None, r.attempts, r.fault)
+                volts[sid] = v
             else:
                 temperatures[sid], volts[sid] = r, None
         return temperatures, volts
