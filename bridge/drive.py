@@ -51,6 +51,7 @@ from .handfile import Hand
 from .holds import ContactHolds
 from .jointmap import JointMap
 from .progress import Progress
+from .runstats import RunningStats
 from .sources import Target, TargetSource
 
 
@@ -94,11 +95,12 @@ class DriveResult:
     sensed_contacts: dict[str, dict[str, float]] = field(default_factory=dict)  # servo -> {joint: angle}
     warnings: list[str] = field(default_factory=list)
     torque_off_failures: list[str] = field(default_factory=list)
-    cycle_ms: list[float] = field(default_factory=list)
+    # the bus time of each trajectory cycle, as running statistics (bounded memory: see runstats)
+    cycle_ms: RunningStats = field(default_factory=RunningStats)
 
     @property
     def median_cycle_ms(self) -> float:
-        return float(np.median(self.cycle_ms)) if self.cycle_ms else 0.0
+        return self.cycle_ms.median
 
 
 STOP_BOUND_S = (
@@ -447,7 +449,7 @@ class Driver:
             self._write(limited.goals)
             positions, loads = self._read(target.phase)
             cycle_ms = (self.clock() - c0) * 1000.0
-            result.cycle_ms.append(cycle_ms)
+            result.cycle_ms.add(cycle_ms)
             events = [str(e) for e in limited.events if e.kind != "speed"]
             events.append(self._check_health(positions, loads, self.clock()))
             if target.phase in ("close", "lift", "carry"):

@@ -124,6 +124,14 @@ class JointMap:
         self._uses = self.A != 0  # (n, J): servo i's row uses joint j
         self._joint_names = [tuple(j for j in JOINTS if j in s.joints) for s in servos]
         self.groups = self._groups()
+        # The inverse as matrices (see ``to_joints_array``): P (J, n) holds each group's pseudo-inverse
+        # at (its joints, its servos); _servo_cols (n, J): the joints of servo i's group.
+        self._pinv = np.zeros((nj, n))
+        self._servo_cols = np.zeros((n, nj), dtype=bool)
+        for g in self.groups:
+            self._pinv[np.ix_(g.cols, g.rows)] = g.pinv
+            self._servo_cols[np.ix_(g.rows, g.cols)] = True
+        self._tick_scale = self.direction * self.rad_per_tick  # ticks -> servo angle, per tick
 
     def _groups(self) -> tuple[_Group, ...]:
         seen = np.zeros(len(self.ids), dtype=bool)
@@ -193,19 +201,26 @@ class JointMap:
         the minimum-change solution for a tendon (one servo, several joints). A group with a servo missing
         from ``ticks`` (or a non-finite value) gets NaN. Unmapped joints are ``default`` or NaN.
         """
+        t = np.array([float(ticks.get(sid, np.nan)) for sid in self.ids])
+        return self.to_joints_array(t, default)
+
+    def to_joints_array(self, ticks: np.ndarray, default: np.ndarray | None = None) -> np.ndarray:
+        """``to_joints`` of ticks (n,) in ``ids`` order (NaN: no value for that servo), without the
+        per-servo dict: the groups' least-squares solutions at once, ``q = d + P (s - A d)`` over the
+        mapped joints with ``d`` the default (NaN -> 0) and P the groups' pseudo-inverses side by side
+        (a group's joints depend only on its own servos, so the blocks never mix)."""
         q = np.full(len(JOINTS), np.nan) if default is None else np.array(default, dtype=float, copy=True)
         if q.shape != (len(JOINTS),):
             raise ValueError(f"default must have shape ({len(JOINTS)},), got {q.shape}")
-        base = np.zeros(len(JOINTS)) if default is None else np.nan_to_num(np.asarray(default, dtype=float))
-        t = np.array([float(ticks.get(sid, np.nan)) for sid in self.ids])
-        s = self.ticks_to_angles(t) - self.offset
-        for g in self.groups:
-            sg = s[g.rows]
-            if not np.all(np.isfinite(sg)):
-                q[g.cols] = np.nan
-                continue
-            d = base[g.cols]
-            q[g.cols] = d + g.pinv @ (sg - self.A[np.ix_(g.rows, g.cols)] @ d)
+        base = np.zeros(len(JOINTS)) if default is None else np.nan_to_num(q)
+        s = (np.asarray(ticks, dtype=float) - self.zero) * self._tick_scale - self.offset
+        finite = np.isfinite(s)
+        if finite.all():
+            q[self.mapped] = (base + self._pinv @ (s - self.A @ base))[self.mapped]
+            return q
+        solved = base + self._pinv @ (np.where(finite, s, 0.0) - self.A @ base)
+        q[self.mapped] = solved[self.mapped]
+        q[self._servo_cols[~finite].any(axis=0)] = np.nan
         return q
 
     # -- limits ---------------------------------------------------------------------------------

@@ -9,14 +9,20 @@ which is how a dry-run exercises closing on contact by load; it is free again on
 
 ``margin`` grows the object (m), e.g. to test that load-based contact stops a finger before the
 simulation's own contact would.
+
+It is called on every motion step of every mock bus, so it works on arrays: ``block_ticks(ids,
+ticks)`` (the mock bus's array form) maps the ticks back with ``JointMap.to_joints_array`` (one
+matrix product), places the spheres with the simulation's own compiled forward kinematics into
+buffers allocated once, and finds every blocked servo with one masked test of the (servo, sphere)
+table of which spheres each servo moves. ``__call__`` is the same on dicts.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from sim.kinematics import forward_kinematics_q
-from sim.names import HAND_PARTICLES, OBJECT_INDEX, PHALANGES, finger_phalanges
+from sim import kinematics
+from sim.names import FINGER_JOINTS, HAND_PARTICLES, OBJECT_INDEX, PHALANGES, finger_phalanges
 
 from .jointmap import JointMap
 
@@ -39,29 +45,56 @@ class SimObstacle:
         self.source = source
         self.margin = float(margin)
         self.tolerance = float(tolerance)
-        self._carried = []
-        for s in jointmap.servos:
-            idx = sorted({i for j in s.joints for i in carried_particles(j)})
-            self._carried.append(np.array(idx, dtype=int))
-        self._block: dict[int, int] = {}
+        n = len(jointmap.ids)
+        # moves[i, k]: servo i (jointmap order) moves hand sphere k
+        self._moves = np.zeros((n, len(HAND_PARTICLES)), dtype=bool)
+        for i, s in enumerate(jointmap.servos):
+            for j in s.joints:
+                self._moves[i, carried_particles(j)] = True
+        self._held = np.full(n, np.nan)  # the tick each servo is blocked at, NaN = free
+        self._where: dict[tuple[int, ...], np.ndarray] = {}  # a bus's IDs -> their jointmap rows
+        # the compiled forward kinematics' arguments and outputs, for a batch of one
+        self._palm, self._angles = np.empty((1, 3)), np.empty((1, 3))
+        self._rot, self._fq = np.empty((1, 3, 3)), np.empty((1, len(FINGER_JOINTS)))
+        self._out, self._local = np.empty((1, len(HAND_PARTICLES), 3)), np.empty((1, len(HAND_PARTICLES), 3))
+        self._chain = np.empty((kinematics.CHAIN_ROWS, 3))
 
-    def __call__(self, proposed: dict[int, int]) -> dict[int, int | None]:
+    def _spheres(self, q: np.ndarray) -> np.ndarray:
+        """The 15 hand spheres (15, 3) at joints q (25,): ``sim.kinematics.forward_kinematics_q``
+        without its per-call copies (the batch entry points it calls, on buffers kept here)."""
+        self._palm[0] = q[0:3]
+        self._angles[0] = q[3:6]
+        self._fq[0] = q[kinematics.FINGER_Q0 :]
+        kinematics._euler_batch(self._angles, self._rot)
+        model = self.source.model
+        kinematics._fk_batch(model.par, self._palm, self._rot, self._fq, self._out, self._local, self._chain)
+        return self._out[0]
+
+    def block_ticks(self, ids: tuple[int, ...], ticks: np.ndarray) -> np.ndarray:
+        """The block tick of each servo of ``ids`` (NaN: free) for the ticks (same order) it is about
+        to reach; servos of the hand not in ``ids`` count as unknown (NaN), as ``to_joints`` has it."""
+        rows = self._where.get(ids)
+        if rows is None:
+            rows = self._where[ids] = np.array([self.jointmap.index[sid] for sid in ids], dtype=np.intp)
         state, model = self.source.state, self.source.model
-        q = self.jointmap.to_joints(proposed, default=state.q[0])
-        spheres = forward_kinematics_q(model, q[None, :])[0]  # (15, 3)
+        full = np.full(len(self.jointmap.ids), np.nan)
+        full[rows] = ticks
+        q = self.jointmap.to_joints_array(full, default=state.q[0])
+        spheres = self._spheres(q)
         centre = state.pos[0, OBJECT_INDEX]
         gap = (
-            np.linalg.norm(spheres - centre, axis=1)
+            np.sqrt(((spheres - centre) ** 2).sum(axis=1))
             - model.radius[0, : len(HAND_PARTICLES)]
             - (model.radius[0, OBJECT_INDEX] + self.margin)
         )
-        blocks: dict[int, int | None] = {}
-        for sid, idx in zip(self.jointmap.ids, self._carried, strict=True):
-            if sid not in proposed:
-                continue
-            if idx.size and np.min(gap[idx]) < -self.tolerance:
-                blocks[sid] = self._block.setdefault(sid, proposed[sid])
-            else:
-                self._block.pop(sid, None)
-                blocks[sid] = None
-        return blocks
+        inside = gap < -self.tolerance  # NaN (an unknown joint) is never inside
+        blocked = (self._moves[rows] & inside).any(axis=1)
+        held = self._held[rows]
+        held = np.where(blocked, np.where(np.isnan(held), ticks, held), np.nan)  # kept while blocked
+        self._held[rows] = held
+        return held
+
+    def __call__(self, proposed: dict[int, int]) -> dict[int, int | None]:
+        ids = tuple(proposed)
+        got = self.block_ticks(ids, np.array([float(proposed[sid]) for sid in ids]))
+        return {sid: None if np.isnan(b) else int(b) for sid, b in zip(ids, got, strict=True)}

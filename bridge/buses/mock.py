@@ -9,11 +9,20 @@ load, and can be blocked by an obstacle -- the dry-run's stand-in for the simula
 is called once per motion step with the ticks the servos would reach if nothing were in the way; a
 servo cannot move past its block tick from the side it is on (it may back away freely). A servo held
 at its block with torque on and its goal beyond it reports ``contact_load`` (raw load units, signed
-by the direction it pushes); while moving freely it reports ``free_load``; at rest 0.
+by the direction it pushes); while moving freely it reports ``free_load``; at rest 0. An obstacle
+may instead have ``block_ticks(ids, ticks) -> blocks`` (arrays in the order of ``ids``, NaN for no
+block; ``bridge.obstacle.SimObstacle`` has it): the same contract without a dict per step.
 
-Everything that reaches the bus is recorded in ``writes`` (a list of ``MockWrite``), and fault hooks
-(``fail_reads``, ``silence``, ``set_fault``, ``vanish``, ``open_error=``) let the drive loop's error
-paths be tested without hardware. The mock moves no bytes: ``stats.bytes_*`` stay 0.
+The motion is vectorised: the servos' positions, goals, speeds, torque, loads and blocks are arrays
+(one entry per servo, in the order of ``servos``), stepped all at once; ``mock_servos[id]`` is a view
+of one servo's entries (and holds its fault hooks and other registers). A dry-run's cycle is a few
+array operations, not a loop over its servos.
+
+The writes that reach the bus are recorded in ``writes`` (``MockWrite``s, oldest first): the last
+``history`` of them (default ``HISTORY``, as the emulator's servos do; ``None`` keeps every one, for
+a test that needs a whole long run; 0 keeps none, as a dry-run does). Fault hooks (``fail_reads``,
+``silence``, ``set_fault``, ``vanish``, ``open_error=``) let the drive loop's error paths be tested
+without hardware. The mock moves no bytes: ``stats.bytes_*`` stay 0.
 """
 
 from __future__ import annotations
@@ -21,13 +30,17 @@ from __future__ import annotations
 import errno
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+
+import numpy as np
 
 from bridge.buses.base import Bus, StatusDecode
 from bridge.errors import BusError
-from bridge.servo_models import Register, ServoModel, decode_value, encode_value, from_bytes, to_bytes
+from bridge.servo_models import Register, ServoModel, decode_value, encode_value
 
-__all__ = ["ManualClock", "MockBus", "MockServo", "MockWrite", "Obstacle"]
+__all__ = ["HISTORY", "ManualClock", "MockBus", "MockServo", "MockWrite", "Obstacle"]
+
+HISTORY = 1000  # writes a mock bus remembers by default (each names every servo it wrote)
 
 Obstacle = Callable[[dict[int, int]], Mapping[int, "int | None"]]
 
@@ -57,23 +70,70 @@ class MockWrite:
     values: dict[int, int]
 
 
-@dataclass
-class MockServo:
-    """The live state of one mock servo (inspect it in tests; positions are float ticks)."""
+class _History(list):
+    """A list that keeps only its last ``limit`` items (None: all of them), so ``writes`` stays a
+    plain list for tests (slices, ``== []``) and bounded for a long run."""
 
-    model: ServoModel
-    position: float
-    goal: int
-    speed: float  # ticks/s
-    torque: bool = False
-    load: int = 0
-    registers: dict[str, int] = field(default_factory=dict)  # other items, decoded values
-    faults: tuple[str, ...] = ()
-    silent: bool = False
-    failing_reads: int | None = 0  # None = every read fails
-    fail_reason: str = "no reply (timeout)"
-    block: int | None = None  # current block tick from the obstacle
-    side: int = 0  # which side of the block the servo is on: -1 below, +1 above, 0 unknown
+    def __init__(self, limit: int | None):
+        super().__init__()
+        self.limit = limit
+
+    def append(self, item) -> None:  # type: ignore[override]
+        if self.limit == 0:
+            return
+        super().append(item)
+        if self.limit is not None and len(self) > 2 * self.limit:
+            del self[: len(self) - self.limit]  # amortised: once every ``limit`` appends
+
+    def kept(self) -> list:
+        return self if self.limit is None else self[-self.limit :]
+
+
+class MockServo:
+    """One mock servo: a view of its entries in the bus's motion arrays (positions are float
+    ticks), plus its own fault hooks and registers. Inspect it in tests."""
+
+    def __init__(self, bus: MockBus, index: int, model: ServoModel, registers: dict[str, int]):
+        self._bus = bus
+        self._i = index
+        self.model = model
+        self.registers = registers  # other items, decoded values
+        self._faults: tuple[str, ...] = ()
+        self._silent = False
+        self._failing: int | None = 0
+        self.fail_reason = "no reply (timeout)"
+
+    # the fault hooks: setting one tells the bus to take its careful path (see ``MockBus._unwell``)
+    def _hook(name: str):  # noqa: N805  (a property factory, run in the class body)
+        def put(self, value) -> None:
+            setattr(self, name, value)
+            self._bus._recount()
+
+        return property(lambda self: getattr(self, name), put)
+
+    faults = _hook("_faults")  # hardware faults reported in every status, by name
+    silent = _hook("_silent")  # answers nothing, hears no sync write
+    failing_reads = _hook("_failing")  # the next N read attempts fail (None = all of them)
+    del _hook
+
+    def _get(self, name: str):
+        return getattr(self._bus, name)[self._i]
+
+    def _put(self, name: str, value) -> None:
+        getattr(self._bus, name)[self._i] = value
+
+    position = property(lambda s: float(s._get("_pos")), lambda s, v: s._put("_pos", v))
+    goal = property(lambda s: int(s._get("_goal")), lambda s, v: s._put("_goal", v))
+    speed = property(lambda s: float(s._get("_speed")), lambda s, v: s._put("_speed", v))  # ticks/s
+    torque = property(lambda s: bool(s._get("_torque")), lambda s, v: s._put("_torque", v))
+    load = property(lambda s: int(s._get("_load")), lambda s, v: s._put("_load", v))
+    side = property(lambda s: int(s._get("_side")))  # which side of its block: -1 below, +1 above, 0
+
+    @property
+    def block(self) -> int | None:
+        """The current block tick from the obstacle, or None."""
+        b = self._get("_block")
+        return None if math.isnan(b) else int(b)
 
     @property
     def ticks(self) -> int:
@@ -82,9 +142,13 @@ class MockServo:
     @property
     def pressed(self) -> bool:
         """Held at its block with torque on, its goal on the far side."""
-        if not self.torque or self.block is None or abs(self.position - self.block) > 0.5:
-            return False
-        return self.side != 0 and (self.goal - self.block) * self.side < 0
+        return bool(self._bus._pressed()[self._i])
+
+    def __repr__(self) -> str:
+        return (
+            f"MockServo({self.model.name}, position={self.position:g}, goal={self.goal}, "
+            f"torque={self.torque}, load={self.load}, block={self.block})"
+        )
 
 
 class MockBus(Bus):
@@ -96,6 +160,7 @@ class MockBus(Bus):
     contact_load / free_load: raw load reported when pressed against a block / while moving.
     open_error: "missing", "busy" or "denied" makes ``open()`` fail as such a port would.
     max_step_s: longest motion step (s) between obstacle checks.
+    history: how many writes ``writes`` keeps (the last ones; None: all; 0: none).
     """
 
     protocol = "mock"
@@ -120,6 +185,7 @@ class MockBus(Bus):
         free_load: int = 20,
         open_error: str | None = None,
         max_step_s: float = 0.005,
+        history: int | None = HISTORY,
     ):
         super().__init__(
             port,
@@ -133,22 +199,42 @@ class MockBus(Bus):
         )
         if open_error not in (None, "missing", "busy", "denied"):
             raise BusError(f"open_error must be missing, busy or denied, got {open_error!r}")
+        if history is not None and (not isinstance(history, int) or history < 0):
+            raise BusError(f"history must be a whole number >= 0 or None, got {history!r}")
         self.obstacle = obstacle
         self.contact_load = int(contact_load)
         self.free_load = int(free_load)
         self.open_error = open_error
         self.max_step_s = float(max_step_s)
-        self.writes: list[MockWrite] = []
-        self.refused: list[MockWrite] = []  # goals the firmware limits refused (never applied)
+        self.writes: list[MockWrite] = _History(history)
+        self.refused: list[MockWrite] = _History(history)  # goals the firmware limits refused
         self._vanished = False
         self._names = {
             sid: {(r.address, r.size): n for n, r in m.registers.items()} for sid, m in self.servos.items()
         }
-        self.mock_servos: dict[int, MockServo] = {}
+        self._ids: tuple[int, ...] = tuple(self.servos)
+        self._index = {sid: i for i, sid in enumerate(self._ids)}
+        n = len(self._ids)
+        start = [
+            int((positions or {}).get(sid, (lo + hi + 1) // 2)) for sid, (lo, hi) in self.safe_ranges.items()
+        ]
+        speeds = []
         for sid, model in self.servos.items():
-            lo, hi = self.safe_ranges[sid]
-            start = int((positions or {}).get(sid, (lo + hi + 1) // 2))
-            s = speed.get(sid) if isinstance(speed, Mapping) else speed
+            sp = speed.get(sid) if isinstance(speed, Mapping) else speed
+            speeds.append(float(sp if sp is not None else model.ticks_per_rev))
+        # the motion state, one entry per servo in ``_ids`` order
+        self._pos = np.array(start, dtype=float)
+        self._goal = np.array(start, dtype=float)  # whole ticks
+        self._speed = np.array(speeds, dtype=float)
+        self._torque = np.zeros(n, dtype=bool)
+        self._load = np.zeros(n, dtype=np.int64)
+        self._block = np.full(n, np.nan)  # block tick from the obstacle, NaN = none
+        self._side = np.zeros(n)  # -1 below its block, +1 above, 0 unknown
+        self._lim_lo = np.zeros(n)  # the firmware's position limit registers
+        self._lim_hi = np.zeros(n)
+        self._unwell = 0  # servos with a fault hook set (silent, failing reads, faults)
+        self.mock_servos: dict[int, MockServo] = {}
+        for i, (sid, model) in enumerate(self.servos.items()):
             regs = {name: reg.default for name, reg in model.registers.items()}
             regs.update(
                 model_number=model.model_number,
@@ -156,20 +242,16 @@ class MockBus(Bus):
                 min_position_limit=model.tick_range[0],
                 max_position_limit=model.tick_range[1],
             )
-            self.mock_servos[sid] = MockServo(
-                model=model,
-                position=float(start),
-                goal=start,
-                speed=float(s if s is not None else model.ticks_per_rev),
-                registers=regs,
-            )
+            self._lim_lo[i], self._lim_hi[i] = model.tick_range
+            self.mock_servos[sid] = MockServo(self, i, model, regs)
+        self._layouts: dict[tuple[int, int, int], tuple] = {}  # (sid, address, size) -> block layout
         self._t = self._clock()
 
     # ------------------------------------------------------------------ test and dry-run hooks
     def positions_now(self) -> dict[int, int]:
         """{servo_id: present tick} after advancing the motion to now (no bus traffic)."""
         self._advance()
-        return {sid: s.ticks for sid, s in self.mock_servos.items()}
+        return dict(zip(self._ids, np.floor(self._pos + 0.5).astype(np.int64).tolist(), strict=True))
 
     def goal_writes(self, servo_id: int | None = None) -> list[MockWrite]:
         """The goal-position writes recorded so far (optionally only those naming ``servo_id``)."""
@@ -183,10 +265,12 @@ class MockBus(Bus):
         """The next ``count`` read attempts of ``servo_id`` get no answer (None = all from now on)."""
         s = self.mock_servos[servo_id]
         s.failing_reads, s.fail_reason = count, reason
+        self._recount()
 
     def silence(self, servo_id: int, silent: bool = True) -> None:
         """The servo stops answering anything (and hears no sync writes), or starts again."""
         self.mock_servos[servo_id].silent = silent
+        self._recount()
 
     def set_fault(self, servo_id: int, *names: str, torque_off: bool = False) -> None:
         """Report hardware faults by name (from the model's ``hardware_error_bits`` or ``error_bits``,
@@ -198,6 +282,7 @@ class MockBus(Bus):
         if unknown:
             raise ValueError(f"{s.model.name} has no fault {unknown[0]!r}; known: {sorted(known)}")
         s.faults = tuple(names)
+        self._recount()
         if torque_off:
             self._advance()
             s.torque = False
@@ -205,6 +290,9 @@ class MockBus(Bus):
     def vanish(self) -> None:
         """The port goes away (unplugged): every later transaction raises ``PortError``."""
         self._vanished = True
+
+    def _recount(self) -> None:
+        self._unwell = sum(1 for s in self.mock_servos.values() if s._silent or s._failing != 0 or s._faults)
 
     # ------------------------------------------------------------------ motion
     def _advance(self) -> None:
@@ -214,47 +302,59 @@ class MockBus(Bus):
         for _ in range(steps):
             if not self._step(dt / steps):
                 break
-        for s in self.mock_servos.values():
-            self._update_load(s)
+        self._update_loads()
+
+    def _blocks(self, proposed: np.ndarray) -> np.ndarray:
+        """The obstacle's block ticks for ``proposed`` positions: (n,) floats, NaN = no block."""
+        ticks = np.floor(proposed + 0.5)
+        array_form = getattr(self.obstacle, "block_ticks", None)
+        if array_form is not None:
+            return np.asarray(array_form(self._ids, ticks), dtype=float)
+        assert self.obstacle is not None
+        got = self.obstacle(dict(zip(self._ids, ticks.astype(np.int64).tolist(), strict=True)))
+        return np.array([np.nan if got.get(sid) is None else int(got[sid]) for sid in self._ids], dtype=float)
 
     def _step(self, h: float) -> bool:
-        """One motion step of ``h`` seconds; False when nothing can move any more."""
-        proposed = {}
-        for sid, s in self.mock_servos.items():
-            if s.torque:
-                d = max(-s.speed * h, min(s.speed * h, s.goal - s.position))
-                proposed[sid] = s.position + d
-            else:
-                proposed[sid] = s.position
-        blocks = {}
-        if self.obstacle is not None:
-            blocks = self.obstacle({sid: math.floor(p + 0.5) for sid, p in proposed.items()})
-        moved = False
-        for sid, s in self.mock_servos.items():
-            b = blocks.get(sid)
-            b = None if b is None else int(b)
-            if b != s.block:  # a new block (or none): which side of it is the servo on?
-                s.block, s.side = b, 0 if b is None else _sign(s.position - b)
-            q = proposed[sid]
-            if b is not None:
-                if s.side == 0:  # sitting exactly on it, approach unknown: free to leave either way
-                    s.side = _sign(q - b)
-                elif (q - b) * s.side < 0:  # would cross it: stop on it
-                    q = float(b)
-                if abs(q - b) > 0.5:
-                    s.side = _sign(q - b)
-            if q != s.position:
-                moved = True
-                s.position = q
+        """One motion step of ``h`` seconds, every servo at once; False when nothing can move any
+        more. Per servo: toward its goal by at most speed·h while torque is on; a new block (or none)
+        resets which side of it the servo is on; a servo sitting exactly on a block whose side is
+        unknown may leave either way (the way it goes is its side); one that would cross its block
+        stops on it; once more than half a tick away, the side is where it is."""
+        pos = self._pos
+        reach = self._speed * h
+        proposed = np.where(self._torque, pos + np.clip(self._goal - pos, -reach, reach), pos)
+        if self.obstacle is None:
+            moved = bool((proposed != pos).any())
+            self._pos = proposed
+            return moved
+        b = self._blocks(proposed)
+        has, had = ~np.isnan(b), ~np.isnan(self._block)
+        new = (has != had) | (has & had & (b != self._block))
+        side = np.where(new, np.where(has, np.sign(pos - b), 0.0), self._side)
+        self._block = np.where(new, b, self._block)
+        unknown = has & (side == 0)
+        side = np.where(unknown, np.sign(proposed - b), side)
+        crossing = has & ~unknown & ((proposed - b) * side < 0)
+        q = np.where(crossing, b, proposed)
+        far = has & (np.abs(q - b) > 0.5)
+        self._side = np.where(far, np.sign(q - b), side)
+        moved = bool((q != pos).any())
+        self._pos = q
         return moved
 
-    def _update_load(self, s: MockServo) -> None:
-        if s.pressed:
-            s.load = self.contact_load * _sign(s.goal - s.position)
-        elif s.torque and abs(s.goal - s.position) > 0.5:
-            s.load = self.free_load * _sign(s.goal - s.position)
-        else:
-            s.load = 0
+    def _pressed(self) -> np.ndarray:
+        """(n,) bool: held at its block with torque on, its goal on the far side."""
+        b = self._block
+        with np.errstate(invalid="ignore"):
+            at = ~np.isnan(b) & (np.abs(self._pos - b) <= 0.5)
+            return self._torque & at & (self._side != 0) & ((self._goal - b) * self._side < 0)
+
+    def _update_loads(self) -> None:
+        towards = np.sign(self._goal - self._pos).astype(np.int64)
+        moving = self._torque & (np.abs(self._goal - self._pos) > 0.5)
+        self._load = np.where(
+            self._pressed(), self.contact_load * towards, np.where(moving, self.free_load * towards, 0)
+        )
 
     # ------------------------------------------------------------------ register access
     def _name(self, sid: int, reg: Register) -> str:
@@ -277,14 +377,19 @@ class MockBus(Bus):
     def _set(self, sid: int, name: str, value: int) -> bool:
         """Apply a write as the firmware would; False if refused (goal outside the limit registers)."""
         s = self.mock_servos[sid]
+        i = self._index[sid]
         if name == "goal_position":
-            if not s.registers["min_position_limit"] <= value <= s.registers["max_position_limit"]:
+            if not self._lim_lo[i] <= value <= self._lim_hi[i]:
                 return False
-            s.goal = value
+            self._goal[i] = value
         elif name == "torque_enable":
-            s.torque = bool(value)
+            self._torque[i] = bool(value)
         else:
             s.registers[name] = value
+            if name == "min_position_limit":
+                self._lim_lo[i] = value
+            elif name == "max_position_limit":
+                self._lim_hi[i] = value
         return True
 
     def _status_byte(self, s: MockServo) -> int:
@@ -346,42 +451,79 @@ class MockBus(Bus):
     def _sync_write(self, reg: Register, raw: Mapping[int, int]) -> None:
         self._check_port()
         self._advance()
+        ids = list(raw)
+        name = self._name(ids[0], reg)
         values = {sid: decode_value(self.servos[sid].reg(self._name(sid, reg)), v) for sid, v in raw.items()}
-        name = self._name(next(iter(raw)), reg)
-        record = MockWrite(self._clock(), "sync", name, values)
-        self.writes.append(record)
-        refused = {}
-        for sid, value in values.items():
-            if self.mock_servos[sid].silent:
-                continue
-            if not self._set(sid, name, value):
-                refused[sid] = value
+        now = self._clock()
+        if self.writes.limit != 0:
+            self.writes.append(MockWrite(now, "sync", name, values))
+        if name == "goal_position":  # every cycle of a drive: at once
+            idx = np.fromiter((self._index[sid] for sid in ids), dtype=np.intp, count=len(ids))
+            v = np.fromiter(values.values(), dtype=float, count=len(ids))
+            hears = np.ones(len(ids), dtype=bool)
+            if self._unwell:
+                hears = np.array([not self.mock_servos[sid].silent for sid in ids])
+            ok = hears & (self._lim_lo[idx] <= v) & (v <= self._lim_hi[idx])
+            self._goal[idx[ok]] = v[ok]
+            refused = {sid: values[sid] for sid, bad in zip(ids, hears & ~ok, strict=True) if bad}
+        else:
+            refused = {}
+            for sid, value in values.items():
+                if self.mock_servos[sid].silent:
+                    continue
+                if not self._set(sid, name, value):
+                    refused[sid] = value
         if refused:
-            self.refused.append(MockWrite(record.time, "sync", name, refused))
+            self.refused.append(MockWrite(now, "sync", name, refused))
 
-    def _raw(self, sid: int, reg: Register) -> int:
+    def _layout(self, sid: int, reg: Register) -> tuple[tuple[str, int, Register], ...]:
+        """The items inside the byte range ``reg`` of servo ``sid``'s control table, each with the bit
+        shift that places it in the range's raw value (in the model's byte order); bytes no item
+        covers read as 0."""
+        key = (sid, reg.address, reg.size)
+        hit = self._layouts.get(key)
+        if hit is None:
+            model = self.servos[sid]
+            items = []
+            for item, r in model.registers.items():
+                start = r.address - reg.address
+                if 0 <= start and start + r.size <= reg.size:
+                    byte = start if model.byte_order == "little" else reg.size - start - r.size
+                    items.append((item, 8 * byte, r))
+            hit = self._layouts[key] = tuple(items)
+        return hit
+
+    def _raw(self, sid: int, reg: Register, now: tuple | None = None) -> int:
         """What a read of ``reg``'s bytes returns, unsigned, in the model's byte order: one named item,
-        or a range of them (the present block) laid out as the control table lays them out."""
+        or a range of them (the present block) laid out as the control table lays them out.
+        ``now``: (ticks, loads) of every servo, taken once for a group read."""
         name = self._names[sid].get((reg.address, reg.size))
         model = self.servos[sid]
         if name is not None:
             return encode_value(model.reg(name), self._get(sid, name))
-        data = bytearray(reg.size)  # bytes no item covers read as 0
-        for item, r in model.registers.items():
-            start = r.address - reg.address
-            if 0 <= start and start + r.size <= reg.size:
-                data[start : start + r.size] = to_bytes(model, r, encode_value(r, self._get(sid, item)))
-        return from_bytes(model, bytes(data))
+        out = 0
+        i = self._index[sid]
+        for item, shift, r in self._layout(sid, reg):
+            if now is not None and item == "present_position":
+                value = now[0][i]
+            elif now is not None and item == model.load_register:
+                value = now[1][i]
+            else:
+                value = self._get(sid, item)
+            out |= encode_value(r, value) << shift
+        return out
 
     def _group_read(self, reg: Register, ids: list[int], support: str | None) -> dict[int, int | None]:
         """Each servo's raw value; a servo whose model lacks ``support`` (``sync_read``,
         ``fast_sync_read``) stays silent, as its firmware does."""
         self._check_port()
         self._advance()
+        now = (np.floor(self._pos + 0.5).astype(np.int64).tolist(), self._load.tolist())
         out: dict[int, int | None] = {}
+        servos = self.servos
         for sid in ids:
-            answers = support is None or getattr(self.servos[sid], support)
-            out[sid] = self._raw(sid, reg) if answers and self._answers(sid, is_read=True) else None
+            answers = support is None or getattr(servos[sid], support)
+            out[sid] = self._raw(sid, reg, now) if answers and self._answers(sid, is_read=True) else None
         return out
 
     def _sync_read(self, reg: Register, ids: list[int]) -> dict[int, int | None]:
@@ -408,7 +550,3 @@ class MockBus(Bus):
                 f"servo {servo_id} refused {name}={value}: outside its limit registers", servo_id=servo_id
             )
         return True
-
-
-def _sign(x: float) -> int:
-    return (x > 0) - (x < 0)
