@@ -107,6 +107,7 @@ STOP_BOUND_S = (
     0.25  # see DriveConfig.stale_limit_s; README "Safety" and tests/integration/test_faults_drive.py
 )
 
+
 class Driver:
     """Runs one trajectory on a hand. ``buses``: {bus name: Bus (not yet opened)}.
 

@@ -212,7 +212,10 @@ class JointMap:
         q = np.full(len(JOINTS), np.nan) if default is None else np.array(default, dtype=float, copy=True)
         if q.shape != (len(JOINTS),):
             raise ValueError(f"default must have shape ({len(JOINTS)},), got {q.shape}")
-        base = np.zeros(len(JOINTS)) if default is None else np.nan_to_num(q)
+        if default is None:
+            base = np.zeros(len(JOINTS))
+        else:
+            base = q if np.isfinite(q).all() else np.nan_to_num(q)  # (q is only read from here on)
         s = (np.asarray(ticks, dtype=float) - self.zero) * self._tick_scale - self.offset
         finite = np.isfinite(s)
         if finite.all():
@@ -237,6 +240,15 @@ class JointMap:
         missing = [sid for sid in self.ids if sid not in previous]
         if missing:
             raise ValueError(f"no previous goal for servo(s) {', '.join(map(str, missing))}")
+        values = [previous[sid] for sid in self.ids]
+        if all(type(v) is int for v in values):  # the drive's own goals: checked at once
+            try:
+                prev = np.array(values, dtype=np.int64)
+            except OverflowError:  # beyond int64: the careful path below clamps it
+                pass
+            else:
+                if not ((prev < self.tick_min) | (prev > self.tick_max)).any():
+                    return prev
         prev = np.empty(len(self.ids), dtype=np.int64)
         for i, sid in enumerate(self.ids):
             v = previous[sid]

@@ -32,7 +32,7 @@ import time
 from abc import ABC, abstractmethod
 from collections import Counter
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 from bridge.buses.present import present_block
@@ -458,16 +458,19 @@ class Bus(ABC):
         raw = self._read_plan(plan, ids, None)
         positions: dict[int, Reading] = {}
         out_loads: dict[int, Reading] = {}
+        wanted_set = set(wanted)
+        servos = self.servos
         for sid in ids:
             r = raw[sid]
-            block = present_block(self.servos[sid])
+            block = present_block(servos[sid])
             if r.ok:
                 position, load = block.split(r.value)  # type: ignore[arg-type]
-                positions[sid] = replace(r, value=position)
-                load_reading = replace(r, value=load)
+                # the same reply: the same ok, time, attempts and fault (``replace`` without its cost)
+                positions[sid] = Reading(position, True, r.time, None, r.attempts, r.fault)
+                load_reading = Reading(load, True, r.time, None, r.attempts, r.fault)
             else:
                 positions[sid] = load_reading = r
-            if sid in wanted:
+            if sid in wanted_set:
                 out_loads[sid] = load_reading if block.load is not None else self._no_load(sid)
         return positions, {sid: out_loads[sid] for sid in wanted if sid in out_loads}
 

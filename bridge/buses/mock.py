@@ -245,6 +245,10 @@ class MockBus(Bus):
             self._lim_lo[i], self._lim_hi[i] = model.tick_range
             self.mock_servos[sid] = MockServo(self, i, model, regs)
         self._layouts: dict[tuple[int, int, int], tuple] = {}  # (sid, address, size) -> block layout
+        # a subclass that changes what a servo answers (tests do) always takes the per-servo path
+        self._plain = (
+            type(self)._answers is MockBus._answers and type(self)._status_byte is MockBus._status_byte
+        )
         self._t = self._clock()
 
     # ------------------------------------------------------------------ test and dry-run hooks
@@ -292,6 +296,7 @@ class MockBus(Bus):
         self._vanished = True
 
     def _recount(self) -> None:
+        self._layouts.clear()  # (hardware_error_status may lie inside a block)
         self._unwell = sum(1 for s in self.mock_servos.values() if s._silent or s._failing != 0 or s._faults)
 
     # ------------------------------------------------------------------ motion
@@ -386,6 +391,7 @@ class MockBus(Bus):
             self._torque[i] = bool(value)
         else:
             s.registers[name] = value
+            self._layouts.clear()  # a block that holds this item reads it anew
             if name == "min_position_limit":
                 self._lim_lo[i] = value
             elif name == "max_position_limit":
@@ -476,21 +482,30 @@ class MockBus(Bus):
         if refused:
             self.refused.append(MockWrite(now, "sync", name, refused))
 
-    def _layout(self, sid: int, reg: Register) -> tuple[tuple[str, int, Register], ...]:
-        """The items inside the byte range ``reg`` of servo ``sid``'s control table, each with the bit
-        shift that places it in the range's raw value (in the model's byte order); bytes no item
-        covers read as 0."""
+    def _layout(self, sid: int, reg: Register) -> tuple:
+        """How servo ``sid`` fills the byte range ``reg`` (the present block): ``(position shift and
+        register or None, load shift and register or None, the rest)``, each item at the bit shift
+        that places it in the range's raw value (in the model's byte order); "the rest" is every
+        other item inside the range, already encoded (bytes no item covers read as 0). Kept until a
+        register or a fault changes (``_set``, ``_recount``)."""
         key = (sid, reg.address, reg.size)
         hit = self._layouts.get(key)
         if hit is None:
             model = self.servos[sid]
-            items = []
+            pos = load = None
+            rest = 0
             for item, r in model.registers.items():
                 start = r.address - reg.address
-                if 0 <= start and start + r.size <= reg.size:
-                    byte = start if model.byte_order == "little" else reg.size - start - r.size
-                    items.append((item, 8 * byte, r))
-            hit = self._layouts[key] = tuple(items)
+                if not (0 <= start and start + r.size <= reg.size):
+                    continue
+                shift = 8 * (start if model.byte_order == "little" else reg.size - start - r.size)
+                if item == "present_position":
+                    pos = (shift, r)
+                elif item == model.load_register:
+                    load = (shift, r)
+                else:
+                    rest |= encode_value(r, self._get(sid, item)) << shift
+            hit = self._layouts[key] = (pos, load, rest)
         return hit
 
     def _raw(self, sid: int, reg: Register, now: tuple | None = None) -> int:
@@ -498,19 +513,14 @@ class MockBus(Bus):
         or a range of them (the present block) laid out as the control table lays them out.
         ``now``: (ticks, loads) of every servo, taken once for a group read."""
         name = self._names[sid].get((reg.address, reg.size))
-        model = self.servos[sid]
         if name is not None:
-            return encode_value(model.reg(name), self._get(sid, name))
-        out = 0
+            return encode_value(self.servos[sid].reg(name), self._get(sid, name))
+        pos, load, out = self._layout(sid, reg)
         i = self._index[sid]
-        for item, shift, r in self._layout(sid, reg):
-            if now is not None and item == "present_position":
-                value = now[0][i]
-            elif now is not None and item == model.load_register:
-                value = now[1][i]
-            else:
-                value = self._get(sid, item)
-            out |= encode_value(r, value) << shift
+        if pos is not None:
+            out |= encode_value(pos[1], self.mock_servos[sid].ticks if now is None else now[0][i]) << pos[0]
+        if load is not None:
+            out |= encode_value(load[1], self.mock_servos[sid].load if now is None else now[1][i]) << load[0]
         return out
 
     def _group_read(self, reg: Register, ids: list[int], support: str | None) -> dict[int, int | None]:
@@ -521,6 +531,15 @@ class MockBus(Bus):
         now = (np.floor(self._pos + 0.5).astype(np.int64).tolist(), self._load.tolist())
         out: dict[int, int | None] = {}
         servos = self.servos
+        if not self._unwell and self._plain:  # every servo answers, with a clean status
+            status = self._status_seen
+            for sid in ids:
+                if support is None or getattr(servos[sid], support):
+                    status[sid] = 0
+                    out[sid] = self._raw(sid, reg, now)
+                else:
+                    out[sid] = None
+            return out
         for sid in ids:
             answers = support is None or getattr(servos[sid], support)
             out[sid] = self._raw(sid, reg, now) if answers and self._answers(sid, is_read=True) else None

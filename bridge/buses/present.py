@@ -61,16 +61,23 @@ class PresentBlock:
     def length(self) -> int:
         return self.register.size
 
-    def _field(self, data: bytes, reg: Register) -> int:
+    def _shift(self, reg: Register) -> int:
+        """Where ``reg`` lies in the block's raw value: its lowest bit (the block read as one integer
+        in the model's byte order, so an item at byte offset k is 8k bits up in little-endian and
+        8 (length - k - size) in big-endian)."""
         start = reg.address - self.register.address
-        raw = int.from_bytes(data[start : start + reg.size], self.byte_order)  # type: ignore[arg-type]
-        return decode_value(reg, raw)
+        byte = start if self.byte_order == "little" else self.register.size - start - reg.size
+        return 8 * byte
+
+    def _field(self, raw: int, reg: Register) -> int:
+        return decode_value(reg, (raw >> self._shift(reg)) & ((1 << (8 * reg.size)) - 1))
 
     def split(self, raw: int) -> tuple[int, int | None]:
         """The block's raw value -> (present position, present load or None), signed."""
-        data = raw.to_bytes(self.register.size, self.byte_order)  # type: ignore[arg-type]
-        load = None if self.load is None else self._field(data, self.load)
-        return self._field(data, self.position), load
+        if not 0 <= raw < 1 << (8 * self.register.size):
+            raise OverflowError(f"{raw} does not fit the {self.register.size}-byte present block")
+        load = None if self.load is None else self._field(raw, self.load)
+        return self._field(raw, self.position), load
 
 
 # id(model) -> (model, its block). Keyed by the record, not its name: a hand file may define a model

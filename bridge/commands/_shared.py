@@ -280,7 +280,13 @@ def open_drive_log(args: argparse.Namespace, kind: str, hand, meta: dict[str, An
         return mcap_drive_log(args.log, hand, meta, force=args.force, inputs=inputs)
     if args.log:
         return DriveLogWriter(
-            args.log, hand.ids, meta, measured_joints=hand.mapped_joints, force=args.force, inputs=inputs, lazy=True
+            args.log,
+            hand.ids,
+            meta,
+            measured_joints=hand.mapped_joints,
+            force=args.force,
+            inputs=inputs,
+            lazy=True,
         )
     check_output_folder(RUNS, what="drive log")
     return DriveLogWriter(
