@@ -237,6 +237,9 @@ class Driver:
     ) -> None:
         if self.log is None:
             return
+        keep = getattr(self.log, "keep", None)  # --log-every: a row the log leaves out is not built
+        if keep is not None and not keep(phase, event):
+            return
         from sim.infra.errors import OutputError
 
         try:

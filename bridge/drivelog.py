@@ -80,12 +80,19 @@ class DriveLogWriter:
         measured_joints: Sequence[str] = (),
         make_writer: Callable[[list[str], dict[str, Any]], Any] | None = None,
         measured: Callable[[CycleRecord], Mapping[str, float] | None] | None = None,
+        every: int = 1,
         **options: Any,
     ):
         """``measured_joints``: the joints with a ``q_meas`` column (the hand's mapped joints).
         ``options`` go to ``CsvLogWriter`` (``force``, ``inputs``, ``lazy``, ``unique``): the path is
         checked here, before anything moves. Another format: ``make_writer(columns, meta)`` makes its
-        writer (``bridge.formats.mcaplog``), which also gets ``measured(record)`` with each row."""
+        writer (``bridge.formats.mcaplog``), which also gets ``measured(record)`` with each row.
+        ``every``: keep one cycle in ``every`` (see ``keep``)."""
+        if not isinstance(every, int) or every < 1:
+            raise ValueError(f"every must be a whole number >= 1, got {every!r}")
+        self.every = every
+        self._cycle = 0
+        self._phase: str | None = None
         self.servo_ids = list(servo_ids)
         self.measured_joints = list(measured_joints)
         self._meas_index = [JOINTS.index(j) for j in self.measured_joints]
@@ -105,6 +112,15 @@ class DriveLogWriter:
     @property
     def created(self) -> bool:
         return self._w.created
+
+    def keep(self, phase: str, event: str) -> bool:
+        """Whether this cycle's row is written (``--log-every N``): the drive asks once per cycle,
+        in order, before it builds the row. Kept: every ``every``-th cycle (the first included),
+        every cycle with an event (a clamp, a contact, a fault: never decimated), and the first
+        cycle of each phase. The stop row is always written."""
+        k, self._cycle = self._cycle, self._cycle + 1
+        changed, self._phase = phase != self._phase, phase
+        return bool(event) or changed or k % self.every == 0
 
     def write(self, rec: CycleRecord) -> None:
         if self._measured is None:
@@ -150,11 +166,49 @@ def read_targets(
     """Joint targets from a drive log or a simulation trajectory (``sim.motion.jointcsv``, whose checks
     it applies) -- CSV, or by its suffix an MCAP file or a ROS 2 bag (``bridge.formats.jointstates``:
     JointState messages, by joint name); every problem is a LogFormatError naming file:line."""
+    from .formats.gzlog import is_gzip
     from .formats.jointstates import is_joint_state_file, read_joint_states
 
     try:
         if is_joint_state_file(path):
             return read_joint_states(path, known_joints, needed_joints)
+        if is_gzip(path):
+            return _gzip_targets(path, known_joints, needed_joints)
         return read_joint_csv(path, known_joints, needed_joints)
     except ConfigError as err:
         raise LogFormatError(str(err)) from err
+
+
+def _gzip_targets(path: str | Path, known_joints: Sequence[str], needed_joints: Sequence[str]) -> Targets:
+    """``sim.motion.jointcsv.read_joint_csv`` on a gzipped log (``bridge.formats.gzlog.read_log``):
+    the same columns, the same checks (its ``check_joint_names`` and ``checked_targets``), the
+    ``stop`` rows skipped. (``read_joint_csv`` reads plain files only; it is mirrored here until
+    ``sim.infra.csvlog`` reads .gz itself.)"""
+    import math
+
+    import numpy as np
+
+    from sim.motion.jointcsv import check_joint_names, checked_targets
+
+    from .formats.gzlog import read_log
+
+    log = read_log(path, required=["t"])
+    if any(c.startswith("q.") for c in log.columns):  # a drive log
+        names = {c[2:]: c for c in log.columns if c.startswith("q.")}
+    else:  # a simulation trajectory: joints are bare names; particle columns have dots
+        names = {c: c for c in log.columns if "." not in c and c not in ("t", "phase")}
+    check_joint_names(path, names, known_joints, needed_joints, where=f"{path}:1")
+    lines = list(range(2, len(log.rows) + 2))
+    if "phase" in log.columns:  # the stop row of an interrupted drive carries no targets
+        at = log.columns.index("phase")
+        kept = [(n, r) for n, r in zip(lines, log.rows, strict=True) if r[at] != "stop"]
+        lines, log.rows = [n for n, _ in kept], [r for _, r in kept]
+    if not log.rows:
+        raise ConfigError("the log has no rows with targets", where=str(path))
+    t = np.array(log.floats("t"))
+    q = np.full((len(log.rows), len(JOINTS)), math.nan)
+    for j, col in names.items():
+        q[:, JOINTS.index(j)] = log.floats(col)
+    phases = log.column("phase") if "phase" in log.columns else [""] * len(log.rows)
+    where = [f"{path}:{n}" for n in lines]
+    return checked_targets(path, t, q, phases, names, needed_joints, where, log.warnings)

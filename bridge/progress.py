@@ -1,10 +1,36 @@
-"""Progress on long runs: one self-overwriting line on a terminal, nothing when output is redirected."""
+"""Progress on long runs: one self-overwriting line on a terminal, nothing when output is redirected.
+
+The line gives the cycle (of how many), the phase, the time since the start, the rate so far, the
+process's resident memory (``rss_mb``) and the time left -- so an hour-long run shows whether it
+keeps up and whether its memory stays flat.
+"""
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from typing import TextIO
+
+
+def rss_mb() -> float | None:
+    """This process's resident memory now (MB), from ``/proc/self/statm`` (Linux); elsewhere its
+    peak so far (``resource.getrusage``), or None when neither is available."""
+    try:
+        with open("/proc/self/statm", "rb") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+    except (OSError, ValueError, IndexError):
+        return peak_rss_mb()
+
+
+def peak_rss_mb() -> float | None:
+    """The most resident memory this process has had (MB), or None where it cannot be read."""
+    try:
+        import resource
+    except ImportError:  # not on this platform
+        return None
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / 1e6 if sys.platform == "darwin" else peak / 1e3  # bytes on macOS, KiB elsewhere
 
 
 class Progress:
@@ -40,15 +66,22 @@ class Progress:
             return
         self._last = now
         where = f"  phase {phase:<8}" if phase else ""
+        elapsed = now - self._start
+        rss = rss_mb()
+        how = f"  {cycle / elapsed if elapsed > 0 else 0.0:6.0f} per s" + (
+            f"  RSS {rss:6.1f} MB" if rss is not None else ""
+        )
         if total is None:
-            text = f"\r{self.label}: {self.unit} {cycle}{where}  {now - self._start:6.1f} s so far"
+            text = f"\r{self.label}: {self.unit} {cycle}{where}  {elapsed:6.1f} s so far{how}"
             self._show(text)
             self._shown = self.enabled
             return
         if seconds_per_cycle <= 0 and cycle > 0:  # estimate from the rate so far
-            seconds_per_cycle = (now - self._start) / cycle
+            seconds_per_cycle = elapsed / cycle
         left = max(0, total - cycle) * seconds_per_cycle
-        text = f"\r{self.label}: {self.unit} {cycle}/{total}{where}  {left:5.1f} s left"
+        text = (
+            f"\r{self.label}: {self.unit} {cycle}/{total}{where}  {elapsed:6.1f} s{how}  {left:5.1f} s left"
+        )
         self._show(text)
         self._shown = self.enabled
 

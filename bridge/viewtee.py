@@ -95,6 +95,7 @@ class DriveLogTee:
         self.sink = sink
         self.spheres = spheres
         self._cycle = 0
+        self._to_log = True  # the log's own ``keep`` decision for the record that comes next
 
     @property
     def path(self) -> Path:
@@ -108,8 +109,16 @@ class DriveLogTee:
     def rows(self) -> int:
         return self.log.rows
 
+    def keep(self, phase: str, event: str) -> bool:
+        """The view takes every cycle; the log keeps what its ``keep`` says (``--log-every``)."""
+        keep = getattr(self.log, "keep", None)
+        self._to_log = True if keep is None else keep(phase, event)
+        return True
+
     def write(self, rec: CycleRecord) -> None:
-        self.log.write(rec)  # first, and its errors are the run's
+        to_log, self._to_log = self._to_log, True  # (the stop row comes without a keep)
+        if to_log:
+            self.log.write(rec)  # first, and its errors are the run's
         try:
             frame = CycleFrame(rec, self._cycle, self.spheres() if self.spheres is not None else None)
             self._cycle += 1

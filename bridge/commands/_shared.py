@@ -13,6 +13,7 @@ from sim.infra.errors import ConfigError
 
 MAX_RATE_HZ = 1000.0  # a 5-servo bus at 1 Mbaud manages about 1 kHz; a faster rate only piles up lateness
 MAX_CONTACT_MARGIN_M = 0.1
+MAX_LOG_EVERY = 1_000_000
 
 
 def number_in(
@@ -180,7 +181,16 @@ def add_drive_options(p: argparse.ArgumentParser) -> None:
         metavar="FILE.csv",
         default=None,
         help="drive log, one row per cycle, plus FILE.meta.json (default: a new file under runs/); "
-        "FILE.mcap writes ROS 2 messages instead (extra graspbridge[mcap])",
+        "FILE.csv.gz is gzipped as it goes (readable after a kill); FILE.mcap writes ROS 2 messages "
+        "instead (extra graspbridge[mcap])",
+    )
+    p.add_argument(
+        "--log-every",
+        metavar="N",
+        type=positive_int("a number of cycles", MAX_LOG_EVERY),
+        default=1,
+        help="log one cycle in N (default 1: every cycle); a cycle with an event (a clamp, a contact, "
+        "a fault, the stop) and the first of each phase are always logged",
     )
     p.add_argument(
         "--force", action="store_true", help="overwrite an existing --log (never one of the run's inputs)"
@@ -269,15 +279,28 @@ def scenario_inputs(args: argparse.Namespace, scenario=None) -> list[Path]:
 def open_drive_log(args: argparse.Namespace, kind: str, hand, meta: dict[str, Any], inputs: Iterable[Path]):
     """The drive log of this run, checked now (before anything moves) and created by its first row:
     ``--log`` (refused if it exists, unless ``--force``; never an input of the run; MCAP if it ends in
-    ``.mcap``, else CSV), or a new CSV under ``runs/``."""
+    ``.mcap``, gzipped CSV if it ends in ``.gz``, else CSV), or a new CSV under ``runs/``; one row in
+    ``--log-every`` cycles (``DriveLogWriter.keep``)."""
     from bridge.drivelog import DriveLogWriter
     from sim.infra.paths import check_output_folder
 
     inputs = [*inputs, *run_inputs(hand.path)]
+    every = getattr(args, "log_every", 1)
     if args.log and Path(args.log).suffix.lower() == ".mcap":
         from bridge.formats.mcaplog import mcap_drive_log
 
-        return mcap_drive_log(args.log, hand, meta, force=args.force, inputs=inputs)
+        return mcap_drive_log(args.log, hand, meta, force=args.force, inputs=inputs, every=every)
+    if args.log and Path(args.log).suffix.lower() == ".gz":
+        from bridge.formats.gzlog import GzipCsvLogWriter
+
+        path, force = args.log, args.force
+
+        def gzipped(columns, full_meta):
+            return GzipCsvLogWriter(path, columns, full_meta, force=force, inputs=inputs, what="drive log")
+
+        return DriveLogWriter(
+            path, hand.ids, meta, measured_joints=hand.mapped_joints, make_writer=gzipped, every=every
+        )
     if args.log:
         return DriveLogWriter(
             args.log,
@@ -287,10 +310,17 @@ def open_drive_log(args: argparse.Namespace, kind: str, hand, meta: dict[str, An
             force=args.force,
             inputs=inputs,
             lazy=True,
+            every=every,
         )
     check_output_folder(RUNS, what="drive log")
     return DriveLogWriter(
-        default_log_path(kind), hand.ids, meta, measured_joints=hand.mapped_joints, lazy=True, unique=True
+        default_log_path(kind),
+        hand.ids,
+        meta,
+        measured_joints=hand.mapped_joints,
+        lazy=True,
+        unique=True,
+        every=every,
     )
 
 
@@ -301,9 +331,37 @@ def open_trajectory_log(path: str, scenario, *, force: bool, inputs: Iterable[Pa
         from bridge.formats.mcaplog import McapTrajectoryLog
 
         return McapTrajectoryLog(path, scenario, force=force, inputs=inputs)
+    if Path(path).suffix.lower() == ".gz":
+        from bridge.formats.gzlog import GzipTrajectoryLog
+
+        return GzipTrajectoryLog(path, scenario, force=force, inputs=inputs)
     from sim.trajectory import TrajectoryLog
 
     return TrajectoryLog(path, scenario, force=force, inputs=inputs)
+
+
+def run_totals(result, log, seconds: float) -> dict[str, Any]:
+    """A run's totals for its summary: the wall time, the cycles per second (the start ramp
+    included), the peak resident memory, and what the log cost: its size on disk and rows per
+    second (``log_bytes`` None when there is no file)."""
+    from bridge.progress import peak_rss_mb
+
+    cycles = result.cycles + result.ramp_cycles
+    size = None
+    if log.created:
+        try:
+            size = Path(log.path).stat().st_size
+        except OSError:
+            pass
+    peak = peak_rss_mb()
+    return {
+        "elapsed_s": round(seconds, 3),
+        "cycles_per_s": round(cycles / seconds, 1) if seconds > 0 else None,
+        "cycle_ms": result.cycle_ms.summary(),
+        "max_rss_mb": None if peak is None else round(peak, 1),
+        "log_bytes": size,
+        "log_rows_per_s": round(log.rows / seconds, 1) if seconds > 0 else None,
+    }
 
 
 def close_log(log, **meta: Any) -> None:

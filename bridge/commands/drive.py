@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import time
 
 from . import _rerun, _shared
 
@@ -52,10 +53,12 @@ def drive_source(
     with log:
         driver = Driver(hand, buses, source, config=config, log=log, progress=Progress(kind), **timing)
         try:
+            started = time.perf_counter()
             result = driver.run()
         finally:
             _shared.close_log(log, stopped_by=driver.result.stopped_by, reads=_shared.read_reports(buses))
         rows = log.rows
+    totals = _shared.run_totals(result, log, time.perf_counter() - started)
     _shared.print_summary(
         {
             "hand": hand.name,
@@ -72,6 +75,7 @@ def drive_source(
             "warnings": result.warnings,
             "log": str(log.path) if log.created else None,
             "log_rows": rows,
+            **totals,
         },
         args.json,
     )

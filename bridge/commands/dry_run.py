@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import time
 
 from . import _rerun, _shared
 
@@ -51,13 +52,12 @@ def run(args: argparse.Namespace) -> int:
     source = _shared.live_source(scenario, args)
     obstacle = SimObstacle(JointMap(hand), source, margin=args.contact_margin)
     if args.realtime or scenario.motion.file == LIVE:
-        import time
-
         clock, sleep = time.monotonic, time.sleep
     else:
         virtual = ManualClock()
         clock, sleep = virtual, virtual.advance
-    buses = {name: bus_for(hand, name, clock=clock, obstacle=obstacle) for name in hand.buses}
+    # history=0: the mock buses keep no record of their writes (nobody reads them; memory stays flat)
+    buses = {name: bus_for(hand, name, clock=clock, obstacle=obstacle, history=0) for name in hand.buses}
     config = DriveConfig(rate_hz=args.rate, on_fault=args.on_fault, read_loads=args.loads)
     virtual_time = isinstance(clock, ManualClock)  # nothing waits on the clock: keep every frame
     view = _rerun.open_view(
@@ -76,10 +76,12 @@ def run(args: argparse.Namespace) -> int:
             sleep=sleep,
         )
         try:
+            started = time.perf_counter()
             result = driver.run()
         finally:
             _shared.close_log(log, stopped_by=driver.result.stopped_by, reads=_shared.read_reports(buses))
         rows = log.rows
+    totals = _shared.run_totals(result, log, time.perf_counter() - started)
     summary = {
         "hand": hand.name,
         "scenario": scenario.name,
@@ -95,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
         "sensed_contacts": result.sensed_contacts,
         "log": str(log.path) if log.created else None,
         "log_rows": rows,
+        **totals,
     }
     summary.update(_grasp(source))
     m = source.metrics()

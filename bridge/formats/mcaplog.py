@@ -274,7 +274,9 @@ class McapTrajectoryLog(TrajectoryLog):
         return []  # the meta is inside the file
 
 
-def mcap_drive_log(path: str | Path, hand: Any, meta: dict[str, Any], *, force: bool = False, inputs=()):
+def mcap_drive_log(
+    path: str | Path, hand: Any, meta: dict[str, Any], *, force: bool = False, inputs=(), every: int = 1
+):
     """A ``bridge.drivelog.DriveLogWriter`` that writes MCAP, with the measured joints (the read
     positions through the hand's joint map) on ``/measured_joint_states``."""
     from bridge.drivelog import DriveLogWriter
@@ -290,4 +292,6 @@ def mcap_drive_log(path: str | Path, hand: Any, meta: dict[str, Any], *, force: 
     def make(columns: Sequence[str], full_meta: dict[str, Any]) -> McapLogWriter:
         return McapLogWriter(path, columns, full_meta, force=force, inputs=inputs, what="drive log")
 
-    return DriveLogWriter(path, hand.ids, meta, measured_joints=joints, make_writer=make, measured=measured)
+    return DriveLogWriter(
+        path, hand.ids, meta, measured_joints=joints, make_writer=make, measured=measured, every=every
+    )
