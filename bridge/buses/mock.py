@@ -121,6 +121,7 @@ class MockServo:
 
     def _put(self, name: str, value) -> None:
         getattr(self._bus, name)[self._i] = value
+        self._bus._loads_due = True
 
     position = property(lambda s: float(s._get("_pos")), lambda s, v: s._put("_pos", v))
     goal = property(lambda s: int(s._get("_goal")), lambda s, v: s._put("_goal", v))
@@ -249,6 +250,7 @@ class MockBus(Bus):
         self._plain = (
             type(self)._answers is MockBus._answers and type(self)._status_byte is MockBus._status_byte
         )
+        self._loads_due = True
         self._t = self._clock()
 
     # ------------------------------------------------------------------ test and dry-run hooks
@@ -305,9 +307,11 @@ class MockBus(Bus):
         dt, self._t = now - self._t, now
         steps = min(max(1, math.ceil(dt / self.max_step_s)), 100_000) if dt > 0 else 0
         for _ in range(steps):
+            self._loads_due = True
             if not self._step(dt / steps):
                 break
-        self._update_loads()
+        if self._loads_due:  # something moved, or a goal or torque changed, since the loads were set
+            self._update_loads()
 
     def _blocks(self, proposed: np.ndarray) -> np.ndarray:
         """The obstacle's block ticks for ``proposed`` positions: (n,) floats, NaN = no block."""
@@ -355,6 +359,7 @@ class MockBus(Bus):
             return self._torque & at & (self._side != 0) & ((self._goal - b) * self._side < 0)
 
     def _update_loads(self) -> None:
+        self._loads_due = False
         towards = np.sign(self._goal - self._pos).astype(np.int64)
         moving = self._torque & (np.abs(self._goal - self._pos) > 0.5)
         self._load = np.where(
@@ -383,6 +388,7 @@ class MockBus(Bus):
         """Apply a write as the firmware would; False if refused (goal outside the limit registers)."""
         s = self.mock_servos[sid]
         i = self._index[sid]
+        self._loads_due = True
         if name == "goal_position":
             if not self._lim_lo[i] <= value <= self._lim_hi[i]:
                 return False
@@ -471,6 +477,7 @@ class MockBus(Bus):
                 hears = np.array([not self.mock_servos[sid].silent for sid in ids])
             ok = hears & (self._lim_lo[idx] <= v) & (v <= self._lim_hi[idx])
             self._goal[idx[ok]] = v[ok]
+            self._loads_due = True
             refused = {sid: values[sid] for sid, bad in zip(ids, hears & ~ok, strict=True) if bad}
         else:
             refused = {}
