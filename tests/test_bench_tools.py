@@ -56,3 +56,19 @@ def test_bench_sim_text_report_names_the_split_and_the_verdicts():
     text = "\n".join(lines)
     assert "steps/s with metrics" in text and "steps alone" in text and "Python" in text
     assert "target single" in text and "target batch" in text and "compile" not in text.split("target")[-1]
+
+
+def test_bench_long_reads_memory_after_the_warm_up_and_at_the_end():
+    bench = _load("bench_long")
+    lines = []
+    argv = ["--cycles", "400", "--warm-up", "100", "--parts", "dry-run,replay", "--rate-cycles", "150",
+            "--repeat", "1", "--log", "gz", "--json"]  # fmt: skip
+    assert bench.main(argv, out=lines.append) == 0
+    result = json.loads(lines[0])
+    for part in ("dry-run", "replay"):
+        m = result["memory"][part]
+        assert m["stopped_by"] == "end" and m["cycles"] >= 400
+        assert m["rss_warm_up_mb"] > 0 and m["grew_mb"] == round(m["rss_end_mb"] - m["rss_warm_up_mb"], 1)
+    rates = result["dry_run_cycles_per_s"]
+    assert set(rates) == {"csv log", "gzipped log", "csv, 1 row in 10", "no log"}
+    assert all(r["wall"] > 0 and r["cpu"] > 0 for r in rates.values())

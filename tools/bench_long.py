@@ -15,9 +15,9 @@ two differ by under 10 MB. The parts:
 - ``drive``: the same simulation driving ``sim25`` (25 XL330, Protocol 2.0) through the real SDK on
   ``graspbridge emulate``'s pseudo-terminal (the emulator in a process of its own: its memory is
   the hardware's, not the bridge's), as fast as the emulator answers, with a drive log;
-- ``replay``: a 6,000-row drive log (written first by a dry-run) replayed on mock buses in virtual
-  time at the speed that makes it last the cycles (so the input is the same size for any length:
-  what is measured is the run, not the log it reads).
+- ``replay``: a 6,000-row drive log (written first by a dry-run; fewer for a shorter run) replayed
+  on mock buses in virtual time at the speed that makes it last the cycles (so the input is the
+  same size for any length: what is measured is the run, not the log it reads).
 
 Speed. The dry-run's rate in virtual time, cycles per second of the whole drive loop (simulation
 step, obstacle, limits, mock bus, log row): the median of --repeat runs of --rate-cycles cycles,
@@ -166,7 +166,7 @@ def part_replay(cycles: int, warm_up: int, folder: Path, suffix: str) -> dict:
     from bridge.sources import ReplaySource
 
     recorded = folder / "recorded.csv"
-    driver, log = dry_run_driver(6000, recorded)  # the input: 6,000 cycles and the start ramp
+    driver, log = dry_run_driver(min(6000, cycles), recorded)  # the input: 6,000 cycles and the ramp
     _run(driver, log)
     hand = load_hand("mock25").with_mock_buses()
     targets = read_targets(recorded, needed_joints=hand.mapped_joints)
