@@ -150,7 +150,11 @@ def part_drive(cycles: int, warm_up: int, folder: Path, suffix: str) -> dict:
         source = SimulationSource(load_scenario(None, [f"duration={cycles / 100:.2f}"]))
         probe = MemoryProbe(warm_up)
         log = _log(folder / f"drive.csv{suffix}", hand)
-        driver = Driver(hand, buses, source, config=DriveConfig(realtime=False), log=log, progress=probe)
+        # stale_limit_s: what is measured is memory over a long run on a shared machine, where the
+        # emulator's process may go unscheduled for longer than the drive's 0.1 s rule (which stops
+        # the run, as it must on hardware; the drive's own tests hold it)
+        config = DriveConfig(realtime=False, stale_limit_s=2.0)
+        driver = Driver(hand, buses, source, config=config, log=log, progress=probe)
         _run(driver, log)
     finally:
         emulator.terminate()

@@ -4,7 +4,8 @@ resident memory after a warm-up of 6,000 cycles and at the end), not by wall tim
 Both runs are ``tools/bench_long.py``'s, with a gzipped drive log: a 100,000-cycle dry-run of
 ``mock25`` in virtual time (17 minutes of a 100 Hz drive), and a 30,000-cycle drive of ``sim25``
 (25 XL330) through the real SDK on ``graspbridge emulate``'s pty, the emulator in a process of its
-own (its memory stands for the hardware's). Before issue 15 the dry-run grew by about 2.2 KB a
+own (its memory stands for the hardware's; a stale limit of 2 s, not 0.1 s, so that a stall of a
+busy machine does not stop a run that measures memory). Before issue 15 the dry-run grew by about 2.2 KB a
 cycle (the mock's record of every write, every cycle's time): some 200 MB over this run.
 """
 
