@@ -31,6 +31,7 @@ Feetech, bit 10 direction on AX loads).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 from bridge.servo_models import Register, ServoModel, decode_value
 
@@ -69,15 +70,26 @@ class PresentBlock:
         byte = start if self.byte_order == "little" else self.register.size - start - reg.size
         return 8 * byte
 
-    def _field(self, raw: int, reg: Register) -> int:
-        return decode_value(reg, (raw >> self._shift(reg)) & ((1 << (8 * reg.size)) - 1))
+    @cached_property
+    def _cuts(self) -> tuple[int, int, int, int, int]:
+        """(block limit, position shift, position mask, load shift, load mask): ``split``'s arithmetic,
+        worked out once (a load mask of 0: no load)."""
+        pos, load = self.position, self.load
+        return (
+            1 << (8 * self.register.size),
+            self._shift(pos),
+            (1 << (8 * pos.size)) - 1,
+            0 if load is None else self._shift(load),
+            0 if load is None else (1 << (8 * load.size)) - 1,
+        )
 
     def split(self, raw: int) -> tuple[int, int | None]:
         """The block's raw value -> (present position, present load or None), signed."""
-        if not 0 <= raw < 1 << (8 * self.register.size):
+        limit, ps, pm, ls, lm = self._cuts
+        if not 0 <= raw < limit:
             raise OverflowError(f"{raw} does not fit the {self.register.size}-byte present block")
-        load = None if self.load is None else self._field(raw, self.load)
-        return self._field(raw, self.position), load
+        load = None if self.load is None else decode_value(self.load, (raw >> ls) & lm)
+        return decode_value(self.position, (raw >> ps) & pm), load
 
 
 # id(model) -> (model, its block). Keyed by the record, not its name: a hand file may define a model
