@@ -50,9 +50,7 @@ class ContactHolds:
         self.holds: dict[str, Hold] = {}
         self.ever: dict[str, Hold] = {}  # every joint held during the run -> its last hold
 
-    def update(
-        self, positions: Mapping[int, Reading], loads: Mapping[int, Reading], q: np.ndarray
-    ) -> list[str]:
+    def update(self, positions: Mapping[int, Reading], loads: Mapping[int, Reading], q: np.ndarray) -> list[str]:
         """Start the holds of servos whose fresh load passed their threshold, end those whose load
         fell away; ``q``: the angles commanded this cycle. Returns the events, one line each."""
         events: list[str] = []

@@ -117,9 +117,7 @@ def test_the_first_compile_is_announced_on_stderr(capsys, monkeypatch):
     captured = capsys.readouterr()
     assert "compiling the simulation (first run" in captured.err and "compiled in" in captured.err
     assert json.loads(captured.out)["metrics"]["passed"]  # stdout stays pure JSON
-    monkeypatch.setattr(
-        run, "needs_compile", lambda motion=False, sensed=False: motion
-    )  # only the recording's loop
+    monkeypatch.setattr(run, "needs_compile", lambda motion=False, sensed=False: motion)  # only the recording's loop
     assert main(["simulate", "--json"]) == 0
     assert capsys.readouterr().err == ""
     assert main(["simulate", "--json", "--motion", "grasp_joints.csv"]) == 0
