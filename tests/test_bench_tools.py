@@ -68,7 +68,8 @@ def test_bench_long_reads_memory_after_the_warm_up_and_at_the_end():
     for part in ("dry-run", "replay"):
         m = result["memory"][part]
         assert m["stopped_by"] == "end" and m["cycles"] >= 400
-        assert m["rss_warm_up_mb"] > 0 and m["grew_mb"] == round(m["rss_end_mb"] - m["rss_warm_up_mb"], 1)
+        assert m["rss_warm_up_mb"] > 0  # each figure is rounded on its own: the difference to 0.1 MB
+        assert abs(m["grew_mb"] - (m["rss_end_mb"] - m["rss_warm_up_mb"])) <= 0.1 + 1e-9
     rates = result["dry_run_cycles_per_s"]
     assert set(rates) == {"csv log", "gzipped log", "csv, 1 row in 10", "no log"}
     assert all(r["wall"] > 0 and r["cpu"] > 0 for r in rates.values())
