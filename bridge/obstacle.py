@@ -1,11 +1,16 @@
 """The dry-run's obstacle: the simulated object blocks the mock servos as a real one would.
 
 ``SimObstacle`` is the ``obstacle`` hook of ``bridge.buses.mock.MockBus``: given the ticks the servos
-are about to reach, it maps them back to joint angles (``JointMap.to_joints``, the rest of the pose
-from the live simulation), places the hand's spheres with the simulation's forward kinematics, and
+are about to reach, it maps them back to finger joint angles (``JointMap.to_joints``, the rest of the
+pose from the live simulation), places the hand's spheres with the simulation's forward kinematics, and
 blocks every servo whose phalanges would sink into the object deeper than ``tolerance`` at the first
 tick where they do (within one motion step of the surface). A blocked servo then reports a load,
 which is how a dry-run exercises closing on contact by load; it is free again once it backs away.
+
+The hand is placed at the *simulated* palm, whatever the palm's own servos (an arm) read: the object
+is where the simulation has it relative to its palm, and a grasped object moves with the hand that
+carries it, so an arm lagging the simulation does not pull the fingers off it. (The palm's servos are
+therefore never blocked here; the simulation's palm stops at the object itself.)
 
 ``margin`` grows the object (m), e.g. to test that load-based contact stops a finger before the
 simulation's own contact would.
@@ -80,6 +85,7 @@ class SimObstacle:
         full = np.full(len(self.jointmap.ids), np.nan)
         full[rows] = ticks
         q = self.jointmap.to_joints_array(full, default=state.q[0])
+        q[: kinematics.FINGER_Q0] = state.q[0, : kinematics.FINGER_Q0]  # the simulated palm (see above)
         spheres = self._spheres(q)
         centre = state.pos[0, OBJECT_INDEX]
         gap = (

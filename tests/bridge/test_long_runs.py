@@ -240,7 +240,8 @@ def test_log_every_is_checked_where_it_is_parsed():
 
 
 # ------------------------------------------------------------------ the obstacle on arrays
-def test_the_array_obstacle_blocks_exactly_where_the_public_kinematics_say(tmp_path):
+@pytest.mark.parametrize("name", ["mock25", "differential8"])
+def test_the_array_obstacle_blocks_exactly_where_the_public_kinematics_say(name):
     """SimObstacle's fast path (to_joints as one matrix product, the compiled kinematics on kept
     buffers) against the plain one: to_joints per group and sim.kinematics.forward_kinematics_q."""
     from bridge.obstacle import SimObstacle, carried_particles
@@ -249,7 +250,7 @@ def test_the_array_obstacle_blocks_exactly_where_the_public_kinematics_say(tmp_p
     from sim.names import HAND_PARTICLES, OBJECT_INDEX
     from sim.scenario import load_scenario
 
-    hand = load_hand("differential8").with_mock_buses()
+    hand = load_hand(name).with_mock_buses()  # mock25's palm servos never move the spheres here
     jm = JointMap(hand)
     source = SimulationSource(load_scenario(None, []))
     for _ in range(250):  # the fingers around the object
@@ -262,6 +263,7 @@ def test_the_array_obstacle_blocks_exactly_where_the_public_kinematics_say(tmp_p
         fresh = SimObstacle(jm, source, margin=0.004)  # no blocks held from earlier poses
         got = fresh.block_ticks(jm.ids, ticks)
         q = jm.to_joints(dict(zip(jm.ids, ticks, strict=True)), default=source.state.q[0])
+        q[:6] = source.state.q[0, :6]  # the hand at the simulated palm, as the obstacle places it
         spheres = forward_kinematics_q(source.model, q[None, :])[0]
         radii = source.model.radius[0, : len(HAND_PARTICLES)] + source.model.radius[0, OBJECT_INDEX] + 0.004
         gap = np.linalg.norm(spheres - source.state.pos[0, OBJECT_INDEX], axis=1) - radii
