@@ -18,9 +18,10 @@ The motion is vectorised: the servos' positions, goals, speeds, torque, loads an
 of one servo's entries (and holds its fault hooks and other registers). A dry-run's cycle is a few
 array operations, not a loop over its servos.
 
-The writes that reach the bus are recorded in ``writes`` (``MockWrite``s, oldest first): the last
-``history`` of them (default ``HISTORY``, as the emulator's servos do; ``None`` keeps every one, for
-a test that needs a whole long run; 0 keeps none, as a dry-run does). Fault hooks (``fail_reads``,
+The writes that reach the bus are recorded in ``writes`` (``MockWrite``s, oldest first): at least
+the last ``history`` of them and at most twice as many (``writes.kept()``: exactly the last
+``history``), default ``HISTORY``, bounded as the emulator's servos are; ``None`` keeps every one,
+for a test that needs a whole long run; 0 keeps none, as a dry-run does. Fault hooks (``fail_reads``,
 ``silence``, ``set_fault``, ``vanish``, ``open_error=``) let the drive loop's error paths be tested
 without hardware. The mock moves no bytes: ``stats.bytes_*`` stay 0.
 """
