@@ -247,6 +247,7 @@ class MockBus(Bus):
             self._lim_lo[i], self._lim_hi[i] = model.tick_range
             self.mock_servos[sid] = MockServo(self, i, model, regs)
         self._layouts: dict[tuple[int, int, int], tuple] = {}  # (sid, address, size) -> block layout
+        self._signed: dict[tuple[int, int], dict[int, Register | None]] = {}  # (address, size) -> id -> item
         # a subclass that changes what a servo answers (tests do) always takes the per-servo path
         self._plain = (
             type(self)._answers is MockBus._answers and type(self)._status_byte is MockBus._status_byte
@@ -466,7 +467,13 @@ class MockBus(Bus):
         self._advance()
         ids = list(raw)
         name = self._name(ids[0], reg)
-        values = {sid: decode_value(self.servos[sid].reg(self._name(sid, reg)), v) for sid, v in raw.items()}
+        # each servo's own item at this address, where it has a sign to decode (most have none)
+        signed = self._signed.setdefault((reg.address, reg.size), {})
+        for sid in ids:
+            if sid not in signed:
+                r = self.servos[sid].reg(self._name(sid, reg))
+                signed[sid] = r if r.sign_bit is not None else None
+        values = {sid: v if signed[sid] is None else decode_value(signed[sid], v) for sid, v in raw.items()}
         now = self._clock()
         if self.writes.limit != 0:
             self.writes.append(MockWrite(now, "sync", name, values))
