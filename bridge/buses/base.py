@@ -463,14 +463,16 @@ class Bus(ABC):
         for sid in ids:
             r = raw[sid]
             block = present_block(servos[sid])
+            want = sid in wanted_set
             if r.ok:
                 position, load = block.split(r.value)  # type: ignore[arg-type]
                 # the same reply: the same ok, time, attempts and fault (``replace`` without its cost)
                 positions[sid] = Reading(position, True, r.time, None, r.attempts, r.fault)
-                load_reading = Reading(load, True, r.time, None, r.attempts, r.fault)
+                if want:
+                    load_reading = Reading(load, True, r.time, None, r.attempts, r.fault)
             else:
                 positions[sid] = load_reading = r
-            if sid in wanted_set:
+            if want:
                 out_loads[sid] = load_reading if block.load is not None else self._no_load(sid)
         return positions, {sid: out_loads[sid] for sid in wanted if sid in out_loads}
 
