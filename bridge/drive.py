@@ -52,6 +52,7 @@ from .health import problems as health_problems
 from .holds import ContactHolds
 from .jointmap import JointMap
 from .progress import Progress
+from .runstats import RunningStats
 from .sources import Target, TargetSource
 
 
@@ -95,11 +96,12 @@ class DriveResult:
     sensed_contacts: dict[str, dict[str, float]] = field(default_factory=dict)  # servo -> {joint: angle}
     warnings: list[str] = field(default_factory=list)
     torque_off_failures: list[str] = field(default_factory=list)
-    cycle_ms: list[float] = field(default_factory=list)
+    # the bus time of each trajectory cycle, as running statistics (bounded memory: see runstats)
+    cycle_ms: RunningStats = field(default_factory=RunningStats)
 
     @property
     def median_cycle_ms(self) -> float:
-        return float(np.median(self.cycle_ms)) if self.cycle_ms else 0.0
+        return self.cycle_ms.median
 
 
 STOP_BOUND_S = (
@@ -264,6 +266,9 @@ class Driver:
         health: tuple[dict[int, Reading], dict[int, float | None]] | None = None,
     ) -> None:
         if self.log is None:
+            return
+        keep = getattr(self.log, "keep", None)  # --log-every: a row the log leaves out is not built
+        if keep is not None and not keep(phase, event):
             return
         from sim.infra.errors import OutputError
 
@@ -482,7 +487,7 @@ class Driver:
             positions, loads = self._read(target.phase)
             health = self._read_health() if (result.cycles + 1) % self.hand.health.every == 0 else None
             cycle_ms = (self.clock() - c0) * 1000.0
-            result.cycle_ms.append(cycle_ms)
+            result.cycle_ms.add(cycle_ms)
             events = [str(e) for e in limited.events if e.kind != "speed"]
             events.append(self._check_health(positions, loads, self.clock()))
             if health is not None:

@@ -31,6 +31,7 @@ Feetech, bit 10 direction on AX loads).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 from bridge.servo_models import Register, ServoModel, decode_value
 
@@ -61,16 +62,34 @@ class PresentBlock:
     def length(self) -> int:
         return self.register.size
 
-    def _field(self, data: bytes, reg: Register) -> int:
+    def _shift(self, reg: Register) -> int:
+        """Where ``reg`` lies in the block's raw value: its lowest bit (the block read as one integer
+        in the model's byte order, so an item at byte offset k is 8k bits up in little-endian and
+        8 (length - k - size) in big-endian)."""
         start = reg.address - self.register.address
-        raw = int.from_bytes(data[start : start + reg.size], self.byte_order)  # type: ignore[arg-type]
-        return decode_value(reg, raw)
+        byte = start if self.byte_order == "little" else self.register.size - start - reg.size
+        return 8 * byte
+
+    @cached_property
+    def _cuts(self) -> tuple[int, int, int, int, int]:
+        """(block limit, position shift, position mask, load shift, load mask): ``split``'s arithmetic,
+        worked out once (a load mask of 0: no load)."""
+        pos, load = self.position, self.load
+        return (
+            1 << (8 * self.register.size),
+            self._shift(pos),
+            (1 << (8 * pos.size)) - 1,
+            0 if load is None else self._shift(load),
+            0 if load is None else (1 << (8 * load.size)) - 1,
+        )
 
     def split(self, raw: int) -> tuple[int, int | None]:
         """The block's raw value -> (present position, present load or None), signed."""
-        data = raw.to_bytes(self.register.size, self.byte_order)  # type: ignore[arg-type]
-        load = None if self.load is None else self._field(data, self.load)
-        return self._field(data, self.position), load
+        limit, ps, pm, ls, lm = self._cuts
+        if not 0 <= raw < limit:
+            raise OverflowError(f"{raw} does not fit the {self.register.size}-byte present block")
+        load = None if self.load is None else decode_value(self.load, (raw >> ls) & lm)
+        return decode_value(self.position, (raw >> ps) & pm), load
 
 
 # id(model) -> (model, its block). Keyed by the record, not its name: a hand file may define a model
