@@ -149,7 +149,7 @@ def plan_steps(hand: Hand, *, each: str = "finger", zero_pose: bool = True) -> l
     if each == "finger":
         for finger in FINGERS:
             joints = set(finger_joints(finger))
-            group = [s for s in left if set(s.joints) <= joints]
+            group = [s for s in left if s.joints and set(s.joints) <= joints]  # a hold has none
             if not group:
                 continue
             left = [s for s in left if s not in group]

@@ -145,7 +145,7 @@ class Driver:
 
     # ------------------------------------------------------------------ naming
     def joints_of(self, servo_id: int) -> str:
-        return "+".join(self.hand.servo(servo_id).joints)
+        return self.hand.servo(servo_id).joint_text
 
     def _fault(self, message: str, servo_id: int | None) -> DriveFaultError:
         joint = self.joints_of(servo_id) if servo_id is not None else None

@@ -28,6 +28,9 @@ Top-level keys (units: rad, rad/s, ticks)::
         calibration: {zero: 2048, direction: 1, min: 1500, max: 3500}
         load_threshold: 300      # optional; model's load units (below); "closed on contact" above it
         speed_limit: 2.0         # optional; overrides the top-level speed_limit for this servo
+      - id: 2                    # an extra servo: instead of joints:, one of
+        follow: {index_proximal_x: 0.5}   # copy joints other servos drive (own ratios, no coupling rule)
+        hold: 0.3                # or keep this servo angle (rad; + offset) whatever the joints do
 
 ``buses.<name>``
     ``protocol``: one of ``dynamixel1``, ``dynamixel2``, ``feetech-sts``, ``feetech-scs``, ``mock``.
@@ -81,6 +84,14 @@ Sharing a joint (the coupling rule)
     of servos): then every servo pose is reachable and no two servos fight over one degree of freedom.
     A differential pair (2 servos over the same 2 joints, rows [1, 1] and [-1, 1]) passes; two servos
     both driving ``index_proximal_x`` alone (rows [1] and [1]) do not.
+
+Extra servos (``follow``, ``hold``)
+    A servo has exactly one of ``joints``, ``follow`` and ``hold``. A ``follow`` row names joints that
+    some servo's ``joints:`` row drives (LEAP's fourth thumb motor following
+    ``thumb_intermediate_x``); it is left out of the coupling rule and of the inverse map (joint
+    angles are read from the servos that drive). A ``hold`` servo keeps the servo angle ``hold +
+    offset``. Both are clamped to their joints' limits and their tick range, speed-limited, torqued,
+    logged and turned off like every other servo.
 
 Speed limit
     ``speed_limit`` is in rad/s of the *servo shaft* (not of a joint), so it bounds what reaches each
@@ -137,6 +148,8 @@ _SERVO_KEYS = (
     "bus",
     "name",
     "joints",
+    "follow",
+    "hold",
     "offset",
     "calibration",
     "load_threshold",
@@ -166,9 +179,20 @@ class Calibration:
     max: int
 
 
+# What a servo's row of the map is (``ServoSpec.role``): ``joints`` (a row of the linear map, under the
+# coupling rule), ``follow`` (a row outside it: the servo copies joints other servos drive) or ``hold``
+# (no row: a fixed servo angle).
+ROLES = ("joints", "follow", "hold")
+
+
 @dataclass(frozen=True)
 class ServoSpec:
-    """One servo: its ID, model, bus, its row of the joint map (joint -> ratio), offset and calibration."""
+    """One servo: its ID, model, bus, its row of the joint map (joint -> ratio), offset and calibration.
+
+    ``role`` (``ROLES``): ``joints`` for a servo of the map; ``follow`` for one whose row copies joints
+    that other servos drive (left out of the coupling rule and of ``JointMap.to_joints``); ``hold``
+    for one that keeps the servo angle ``hold`` + ``offset`` (rad) whatever the joints do (``joints``
+    is then empty)."""
 
     id: int
     model: ServoModel
@@ -179,15 +203,32 @@ class ServoSpec:
     calibration: Calibration
     load_threshold: float | None  # in the model's load units, or None
     speed_limit: float  # rad/s at the shaft (the servo's own, else the hand's)
+    role: str = "joints"
+    hold: float = 0.0  # rad of servo angle, for role "hold" (added to ``offset``)
+
+    @property
+    def drives(self) -> bool:
+        """Its row is part of the map's inverse (role ``joints``)."""
+        return self.role == "joints"
+
+    @property
+    def joint_text(self) -> str:
+        """Its joints joined by ``+``; ``follows j`` for a follower; ``holds 0.3 rad`` for a hold."""
+        joints = "+".join(self.joints)
+        if self.role == "follow":
+            return f"follows {joints}"
+        if self.role == "hold":
+            return f"holds {self.hold + self.offset:.4g} rad"
+        return joints
 
     @property
     def label(self) -> str:
         """``name`` if given, else its joints joined by ``+`` (for messages)."""
-        return self.name or "+".join(self.joints)
+        return self.name or self.joint_text
 
     def describe(self) -> str:
         """``servo 3 (index_proximal_x)`` — how messages name this servo."""
-        joints = "+".join(self.joints)
+        joints = self.joint_text
         if self.name and self.name != joints:
             return f"servo {self.id} ({self.name}: {joints})"
         return f"servo {self.id} ({joints})"
@@ -237,8 +278,13 @@ class Hand:
         return tuple(s for s in self.servos if s.bus == bus)
 
     def servos_of_joint(self, joint: str) -> tuple[ServoSpec, ...]:
-        """The servos whose row includes ``joint`` (empty for an unmapped joint)."""
+        """The servos whose row includes ``joint`` (empty for an unmapped joint), followers too."""
         return tuple(s for s in self.servos if joint in s.joints)
+
+    @property
+    def extra_servos(self) -> tuple[ServoSpec, ...]:
+        """The servos outside the map's inverse: followers and holds (file order)."""
+        return tuple(s for s in self.servos if not s.drives)
 
     def with_mock_buses(self) -> Hand:
         """The same hand with every bus's protocol replaced by ``mock`` (ports and bauds kept): dry-runs."""
@@ -578,9 +624,18 @@ class _Validator:
 
     def servo(self, raw: dict, key: str, buses: dict[str, BusSpec], speed: float) -> ServoSpec | None:
         self.unknown_keys(raw, _SERVO_KEYS, f"{key}.")
-        missing = [k for k in ("id", "model", "bus", "joints", "calibration") if k not in raw]
+        missing = [k for k in ("id", "model", "bus", "calibration") if k not in raw]
         for k in missing:
             self.problem(key, f"missing required key {k!r}")
+        rows = [k for k in ROLES if k in raw]
+        if not rows:
+            self.problem(key, "missing required key 'joints'")  # or follow / hold, for an extra servo
+            missing.append("joints")
+        elif len(rows) > 1:
+            self.problem(
+                f"{key}.{rows[1]}", f"a servo has one of {', '.join(ROLES)}; this one has {rows[0]} too"
+            )
+            missing.append(rows[1])
         n_before = len(self.problems)
 
         model: ServoModel | None = None
@@ -615,7 +670,17 @@ class _Validator:
         label = raw.get("name")
         if label is not None and (not isinstance(label, str) or not label.strip()):
             self.problem(f"{key}.name", f"must be a non-empty string, got {label!r}")
-        joints = self.row(raw.get("joints"), f"{key}.joints") if "joints" in raw else {}
+        role = rows[0] if len(rows) == 1 else "joints"
+        hold = 0.0
+        joints: dict[str, float] = {}
+        if role == "hold":
+            hold_value = self.number(raw["hold"], f"{key}.hold")
+            if hold_value is not None and not -math.pi <= hold_value <= math.pi:
+                self.problem(f"{key}.hold", f"{hold_value} rad of servo angle is outside [-π, π]")
+            elif hold_value is not None:
+                hold = hold_value
+        elif role in raw:
+            joints = self.row(raw.get(role), f"{key}.{role}")
         offset = self.number(raw.get("offset", 0.0), f"{key}.offset")
         cal = (
             self.calibration(raw.get("calibration"), f"{key}.calibration", model)
@@ -631,7 +696,9 @@ class _Validator:
 
         if missing or len(self.problems) != n_before:
             return None
-        if model is None or bus is None or cal is None or sid is None or offset is None or not joints:
+        if model is None or bus is None or cal is None or sid is None or offset is None:
+            return None
+        if not joints and role != "hold":
             return None
         return ServoSpec(
             id=sid,
@@ -643,6 +710,8 @@ class _Validator:
             calibration=cal,
             load_threshold=threshold,
             speed_limit=own_speed if own_speed is not None else speed,
+            role=role,
+            hold=hold,
         )
 
     def row(self, value: Any, key: str) -> dict[str, float]:
@@ -705,11 +774,21 @@ class _Validator:
     ) -> None:
         mapped: dict[str, str] = {}  # joint -> key of the first servo row that maps it
         for key, s in servos:
+            if not s.drives:
+                continue
             for j in s.joints:
                 mapped.setdefault(j, f"{key}.joints.{j}")
                 if j not in limits and not self.loc.lines.get(f"joints.{j}"):
                     self.problem(
                         f"{key}.joints.{j}", f"{s.describe()}: joint {j} has no limits under 'joints:'"
+                    )
+        for key, s in servos:
+            for j in s.joints if s.role == "follow" else ():
+                if j not in mapped:
+                    self.problem(
+                        f"{key}.follow.{j}",
+                        f"{s.describe()}: follows {j}, which no servo drives (a follower copies a joint "
+                        "that a servo's joints: row drives; give this servo joints: instead)",
                     )
         for j, ukey in unmapped.items():
             if j in mapped:
@@ -730,7 +809,7 @@ class _Validator:
                     key,
                     f"joints neither mapped by a servo nor listed in 'unmapped': {', '.join(missing)}",
                 )
-        self.coupling(servos)
+        self.coupling([(k, s) for k, s in servos if s.drives])
 
     def coupling(self, servos: list[tuple[str, ServoSpec]]) -> None:
         """Servos sharing joints must have linearly independent rows (see the module docstring)."""

@@ -8,7 +8,9 @@ The map (see ``bridge.handfile`` for the file format), per servo i over the 25 j
 
 The offset is applied in servo-angle space *before* the direction inverts it; the zero tick is added
 last. The inverse solves the linear system by least squares over the mapped joints, one coupled group
-at a time (``to_joints``).
+at a time (``to_joints``). Extra servos (``ServoSpec.role``) are rows like any other for the limits
+below -- a follower's row copies joints that others drive, a hold's row is zero and its offset is
+its held angle -- but take no part in the inverse: the joints are read from the servos that drive.
 
 ``limit(q, previous, dt)`` turns any target into goals that are safe to write, in this order:
 
@@ -108,7 +110,8 @@ class JointMap:
         for i, s in enumerate(servos):
             for j, r in s.joints.items():
                 self.A[i, JOINT_INDEX[j]] = r
-        self.offset = np.array([s.offset for s in servos], dtype=float)
+        # a hold servo's angle is its ``hold`` plus its offset (its row is all zero)
+        self.offset = np.array([s.offset + s.hold for s in servos], dtype=float)
         self.direction = np.array([s.calibration.direction for s in servos], dtype=float)
         self.zero = np.array([s.calibration.zero for s in servos], dtype=float)
         self.rad_per_tick = np.array([s.model.rad_per_tick for s in servos], dtype=float)
@@ -122,11 +125,15 @@ class JointMap:
             self.joint_lo[JOINT_INDEX[j]] = lo
             self.joint_hi[JOINT_INDEX[j]] = hi
         self._uses = self.A != 0  # (n, J): servo i's row uses joint j
+        # (n,): the rows of the inverse; followers and holds are left out of it (``to_joints``)
+        self._drives = np.array([s.drives for s in servos], dtype=bool)
         self._joint_names = [tuple(j for j in JOINTS if j in s.joints) for s in servos]
         self.groups = self._groups()
 
     def _groups(self) -> tuple[_Group, ...]:
-        seen = np.zeros(len(self.ids), dtype=bool)
+        """Coupled groups of the servos that drive (followers and holds are in none)."""
+        seen = ~self._drives
+        uses = self._uses & self._drives[:, None]
         groups = []
         for start in range(len(self.ids)):
             if seen[start]:
@@ -135,13 +142,13 @@ class JointMap:
             frontier = [start]
             while frontier:  # grow through shared joints
                 i = frontier.pop()
-                for k in np.flatnonzero((self._uses[:, self._uses[i]]).any(axis=1)):
+                for k in np.flatnonzero((uses[:, uses[i]]).any(axis=1)):
                     if int(k) not in rows:
                         rows.add(int(k))
                         frontier.append(int(k))
             r = np.array(sorted(rows))
             seen[r] = True
-            c = np.flatnonzero(self._uses[r].any(axis=0))
+            c = np.flatnonzero(uses[r].any(axis=0))
             groups.append(_Group(r, c, np.linalg.pinv(self.A[np.ix_(r, c)])))
         return tuple(groups)
 

@@ -327,7 +327,9 @@ def log_meta(hand, scenario=None, **extra: Any) -> dict[str, Any]:
             for n, b in hand.buses.items()
         },
         "servos": [
-            {"id": s.id, "model": s.model.name, "bus": s.bus, "joints": dict(s.joints)} for s in hand.servos
+            {"id": s.id, "model": s.model.name, "bus": s.bus, "joints": dict(s.joints), "role": s.role}
+            | ({"hold": s.hold} if s.role == "hold" else {})
+            for s in hand.servos
         ],
         "units": {
             "t": "s",

@@ -97,7 +97,10 @@ def servo_traces(log: CsvLog, hand: Hand) -> list[ServoTrace]:
     for i, servo in enumerate(hand.servos):
         joints = tuple(servo.joints)
         cols = [JOINT_INDEX[j] for j in joints]
-        target = np.stack([np.array(log.floats(f"q.{j}"), dtype=float) for j in joints], axis=1)
+        target = np.stack(
+            [np.array(log.floats(f"q.{j}"), dtype=float) for j in joints] or [np.empty(len(log.rows))],
+            axis=1,
+        )[:, : len(joints)]  # a hold servo has no joint: an empty (rows, 0) array
         traces.append(
             ServoTrace(
                 id=servo.id,
