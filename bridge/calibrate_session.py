@@ -594,7 +594,10 @@ class CalibrationSession:
         for o in changed:
             c = o.new
             assert c is not None
-            text = set_calibration_in_text(text, o.servo.id, {"zero": c.zero, "min": c.min, "max": c.max})
+            values = {"zero": c.zero, "min": c.min, "max": c.max}
+            if o.old.nominal:  # no calibration in the file yet: the whole block is written
+                values["direction"] = c.direction
+            text = set_calibration_in_text(text, o.servo.id, values)
         parse_hand(text, str(self.output))  # the result must still be a valid hand file
         return text
 

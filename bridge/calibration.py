@@ -256,12 +256,14 @@ def set_calibration_in_text(text: str, servo_id: int, values: Mapping[str, int])
     servos = _child(root, "servos")
     if not isinstance(servos, yaml.SequenceNode):
         raise HandFileError("no 'servos' list in the hand file")
-    cal = None
+    cal = item = None
     for item in servos.value:
         sid = _child(item, "id")
         if isinstance(sid, yaml.ScalarNode) and sid.value.strip() == str(servo_id):
             cal = _child(item, "calibration")
             break
+    if cal is None and isinstance(item, yaml.MappingNode) and _is_block(text, item):
+        return _insert_calibration(text, servo_id, item, values)
     if not isinstance(cal, yaml.MappingNode):
         raise HandFileError(f"servo {servo_id} with a calibration mapping not found in the hand file")
     edits = []
@@ -275,6 +277,28 @@ def set_calibration_in_text(text: str, servo_id: int, values: Mapping[str, int])
     for start, end, new in sorted(edits, reverse=True):
         text = text[:start] + new + text[end:]
     return text
+
+
+def _is_block(text: str, item: yaml.MappingNode) -> bool:
+    """The servo is a block mapping (one key per line), where a line can be added."""
+    return bool(item.value) and not text[item.start_mark.index :].startswith("{")
+
+
+def _insert_calibration(text: str, servo_id: int, item: yaml.MappingNode, values: Mapping[str, int]) -> str:
+    """A servo with no ``calibration:`` yet (it ran on nominal values): add the line after its last
+    key, at that key's indentation. Every one of zero, direction, min and max must be given."""
+    missing = [k for k in ("zero", "direction", "min", "max") if k not in values]
+    if missing:
+        raise HandFileError(f"servo {servo_id} has no calibration yet: {', '.join(missing)} must be given")
+    first_key = item.value[0][0]
+    indent = " " * first_key.start_mark.column
+    end = item.value[-1][1].end_mark.index
+    while end > 0 and text[end - 1] in " \n":  # a nested block value ends where the next line starts
+        end -= 1
+    line_end = text.find("\n", end)
+    line_end = len(text) if line_end < 0 else line_end
+    body = ", ".join(f"{k}: {int(values[k])}" for k in ("zero", "direction", "min", "max"))
+    return text[:line_end] + f"\n{indent}calibration: {{{body}}}" + text[line_end:]
 
 
 def _child(node: yaml.Node | None, key: str) -> yaml.Node | None:

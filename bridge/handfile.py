@@ -25,7 +25,7 @@ Top-level keys (units: rad, rad/s, ticks)::
         name: index_mcp          # optional label used in messages
         joints: {index_proximal_x: 1.0}   # this servo's row of the linear map: joint -> ratio
         offset: 0.0              # optional (default 0); rad, servo angle when all its joints are 0
-        calibration: {zero: 2048, direction: 1, min: 1500, max: 3500}
+        calibration: {zero: 2048, direction: 1, min: 1500, max: 3500}   # optional until calibrated
         load_threshold: 300      # optional; model's load units (below); "closed on contact" above it
         speed_limit: 2.0         # optional; overrides the top-level speed_limit for this servo
       - id: 2                    # an extra servo: instead of joints:, one of
@@ -56,7 +56,10 @@ Top-level keys (units: rad, rad/s, ticks)::
     ``joints``: ``{joint: ratio}``, non-zero finite ratios over joint names of ``sim.names.JOINTS``.
     ``calibration``: ``zero`` (ticks at servo angle 0), ``direction`` (1 or -1), ``min`` and ``max``
     (ticks, the servo's allowed range, ``min <= max``). All three tick values lie in the model's
-    tick range (0..4095 for XL330/XM430/STS3215, 0..1023 for AX-12A/SCS0009).
+    tick range (0..4095 for XL330/XM430/STS3215, 0..1023 for AX-12A/SCS0009). It may be left out
+    before the first ``graspbridge calibrate``: the servo then has the model's nominal values (zero
+    at the middle tick, direction 1, the whole tick range; ``nominal_calibration``), which
+    ``dry-run`` uses and says so, and which ``drive`` refuses unless ``--nominal`` is given.
     ``load_threshold``: in the raw units of the model's load register — XL330 present current in mA,
     XM430 in 2.69 mA steps, AX-12A/STS3215/SCS0009 present load in 0.1 % of the maximum torque.
 
@@ -177,6 +180,16 @@ class Calibration:
     direction: int  # 1 or -1
     min: int
     max: int
+    # True when the hand file has no calibration for the servo: the model's nominal values
+    # (``nominal_calibration``), which ``drive`` refuses without ``--nominal``
+    nominal: bool = False
+
+
+def nominal_calibration(model: ServoModel) -> Calibration:
+    """What a servo with no ``calibration:`` uses: zero at the model's middle tick, direction 1, and
+    the model's whole tick range (the joint limits still clamp every goal)."""
+    lo, hi = model.tick_range
+    return Calibration(model.center_tick, 1, lo, hi, nominal=True)
 
 
 # What a servo's row of the map is (``ServoSpec.role``): ``joints`` (a row of the linear map, under the
@@ -272,6 +285,11 @@ class Hand:
             return self._by_id[servo_id]
         except KeyError:
             raise KeyError(f"hand {self.name} has no servo {servo_id}") from None
+
+    @property
+    def uncalibrated(self) -> tuple[ServoSpec, ...]:
+        """The servos the file gives no calibration: they run on their model's nominal values."""
+        return tuple(s for s in self.servos if s.calibration.nominal)
 
     def servos_on(self, bus: str) -> tuple[ServoSpec, ...]:
         """The servos on one bus, in file order."""
@@ -624,7 +642,7 @@ class _Validator:
 
     def servo(self, raw: dict, key: str, buses: dict[str, BusSpec], speed: float) -> ServoSpec | None:
         self.unknown_keys(raw, _SERVO_KEYS, f"{key}.")
-        missing = [k for k in ("id", "model", "bus", "calibration") if k not in raw]
+        missing = [k for k in ("id", "model", "bus") if k not in raw]
         for k in missing:
             self.problem(key, f"missing required key {k!r}")
         rows = [k for k in ROLES if k in raw]
@@ -682,11 +700,10 @@ class _Validator:
         elif role in raw:
             joints = self.row(raw.get(role), f"{key}.{role}")
         offset = self.number(raw.get("offset", 0.0), f"{key}.offset")
-        cal = (
-            self.calibration(raw.get("calibration"), f"{key}.calibration", model)
-            if "calibration" in raw
-            else None
-        )
+        if "calibration" in raw:
+            cal = self.calibration(raw.get("calibration"), f"{key}.calibration", model)
+        else:  # not calibrated yet: the model's nominal values (``drive`` refuses them without --nominal)
+            cal = nominal_calibration(model) if model is not None else None
         threshold = None
         if raw.get("load_threshold") is not None:
             threshold = self.number(raw["load_threshold"], f"{key}.load_threshold", positive=True)

@@ -217,6 +217,39 @@ def load_hand_with_port(args: argparse.Namespace):
     return hand
 
 
+def add_nominal(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--nominal",
+        action="store_true",
+        help="drive servos the hand file gives no calibration with their model's nominal values "
+        "(zero at the middle tick, the whole tick range; the joint limits still clamp every goal)",
+    )
+
+
+def check_calibrated(hand, *, nominal: bool, mock: bool) -> None:
+    """Servos without a calibration: on mock buses (dry-run) a note on stderr; on a real bus a refusal
+    naming each one (exit 2, nothing sent) unless ``--nominal``, then a warning."""
+    missing = hand.uncalibrated
+    if not missing:
+        return
+    names = "; ".join(
+        f"{s.describe()}: {s.model.name} zero {c.zero}, ticks {c.min}..{c.max}"
+        for s, c in ((s, s.calibration) for s in missing)
+    )
+    if not mock and not nominal:
+        raise ConfigError(
+            f"{len(missing)} servo(s) have no calibration in the hand file ({names}); run "
+            "`graspbridge calibrate` first, or pass --nominal to drive them on their model's nominal values "
+            "(the joint limits still clamp every goal)",
+            where=hand.path,
+        )
+    print(
+        f"graspbridge: note: {len(missing)} servo(s) have no calibration, so their model's nominal values "
+        f"are used (the joint limits still clamp): {names}",
+        file=sys.stderr,
+    )
+
+
 def confirm(question: str, yes: bool) -> None:
     """Ask before moving hardware; ``--yes`` skips it. Without a terminal and without --yes: refuse."""
     if yes:
@@ -328,6 +361,7 @@ def log_meta(hand, scenario=None, **extra: Any) -> dict[str, Any]:
         },
         "servos": [
             {"id": s.id, "model": s.model.name, "bus": s.bus, "joints": dict(s.joints), "role": s.role}
+            | {"calibrated": not s.calibration.nominal}
             | ({"hold": s.hold} if s.role == "hold" else {})
             for s in hand.servos
         ],

@@ -16,6 +16,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     _shared.add_scenario(p)
     _shared.add_motion(p, live=True)
     _shared.add_drive_options(p)
+    _shared.add_nominal(p)
     _rerun.add_rerun(p)
     p.add_argument("--yes", action="store_true", help="do not ask for confirmation before moving")
 
@@ -37,6 +38,8 @@ def drive_source(
     from bridge.drive import DriveConfig, Driver, bus_for
     from bridge.progress import Progress
 
+    mock = all(b.protocol == "mock" for b in hand.buses.values())
+    _shared.check_calibrated(hand, nominal=getattr(args, "nominal", False), mock=mock)
     meta = _shared.log_meta(hand, scenario, mode=kind, source=source.description)
     log = _shared.open_drive_log(args, kind, hand, meta, inputs)  # checked before anything moves
     rerun = _rerun.rerun_target(args, [*inputs, *_shared.run_inputs(hand.path)])

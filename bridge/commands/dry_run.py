@@ -41,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
     from sim.model import LIVE
 
     hand = load_hand(args.hand).with_mock_buses()
+    _shared.check_calibrated(hand, nominal=True, mock=True)
     scenario = _shared.load_run_scenario(args)
     meta = _shared.log_meta(hand, scenario, mode="dry-run")
     log = _shared.open_drive_log(args, "dry-run", hand, meta, _shared.scenario_inputs(args, scenario))

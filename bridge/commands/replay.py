@@ -35,6 +35,7 @@ def configure(p: argparse.ArgumentParser) -> None:
         help=f"playback speed factor, 0 < X <= {MAX_SPEED:g} (default 1)",
     )
     _shared.add_drive_options(p)
+    _shared.add_nominal(p)
     _rerun.add_rerun(p)
     p.add_argument("--yes", action="store_true", help="do not ask for confirmation before moving")
 

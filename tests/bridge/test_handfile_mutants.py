@@ -404,9 +404,9 @@ def test_a_missing_row_or_calibration_is_one_problem_not_two():
     assert problems(BASE.replace("    joints: {index_proximal_x: 1.0}\n", "")) == [
         "hand.yaml:11: servos.0: missing required key 'joints'"
     ]
-    assert problems(BASE.replace(f"    {CAL1}\n", "")) == [
-        "hand.yaml:11: servos.0: missing required key 'calibration'"
-    ]
+    # calibration may be left out before the first calibration (issue 11): the model's nominal values
+    uncalibrated = parse_hand(BASE.replace(f"    {CAL1}\n", ""), "hand.yaml")
+    assert [s.id for s in uncalibrated.uncalibrated] == [1]
 
 
 def test_every_broken_entry_of_a_row_is_reported():
