@@ -10,9 +10,11 @@
         log row          <- commanded q, goals, fresh read-backs (failed reads logged as not ok)
 
 Start-up: open every bus (a missing or busy port is one error, nothing sent), ping every servo and
-check its model, read the present pose (every servo must answer), write it as the goal, turn torque
-on, then move slowly from it to the first target (``JointMap.start_ramp``) — so enabling torque never
-makes a servo jump — and only then follow the trajectory.
+check its model, write the hand file's setup registers with torque off and verify them
+(``bridge.servo_setup``; skipped with ``DriveConfig.setup=False``), read the present pose (every servo
+must answer), write it as the goal, turn torque on, then move slowly from it to the first target
+(``JointMap.start_ramp``) — so enabling torque never makes a servo jump — and only then follow the
+trajectory.
 
 Closing on contact: during the trajectory a finger stops closing when the simulation's phalanx
 touches the object (the simulation stops the joint) or when the servo's measured load passes its
@@ -77,6 +79,7 @@ class DriveConfig:
     read_loads: str = "always"
     ramp_speed_fraction: float = 0.25
     check_models: bool = True
+    setup: bool = True  # write the hand file's setup: registers at start, torque off (``servo_setup``)
 
 
 @dataclass
@@ -90,6 +93,7 @@ class DriveResult:
     warnings: list[str] = field(default_factory=list)
     torque_off_failures: list[str] = field(default_factory=list)
     cycle_ms: list[float] = field(default_factory=list)
+    setup_writes: list[str] = field(default_factory=list)  # registers the setup changed
 
     @property
     def median_cycle_ms(self) -> float:
@@ -308,6 +312,20 @@ class Driver:
                             sid,
                         )
         self._opened = True  # a port error from here on is a port lost mid-run
+        if self.config.setup:
+            self._setup()
+
+    def _setup(self) -> None:
+        """The hand file's setup registers, torque off, verified (``bridge.servo_setup``)."""
+        from .servo_setup import SetupError, apply_setup
+
+        for name, bus in self.buses.items():
+            try:
+                done = apply_setup(bus, self.hand.servos_on(name))
+            except SetupError as err:
+                sid = err.servo_id
+                raise DriveFaultError(str(err), servo_id=sid, joint=self.joints_of(sid)) from err
+            self.result.setup_writes.extend(str(w) for w in done.written)
 
     def _present_pose(self) -> dict[int, int]:
         positions, _ = self._read(with_loads=False)

@@ -13,6 +13,9 @@ Top-level keys (units: rad, rad/s, ticks)::
     speed_limit: 3.0             # optional; rad/s at the servo shaft, every servo (default 2.0)
     models:                      # optional; name -> a model the shipped data lacks, or replaces
       acme-x1: {like: xl330-m288, model_number: 4321, sources: {model_number: its datasheet}}
+    setup:                       # optional; registers written at start (torque off), every servo
+      operating_mode: 5          # e.g. current-based position; a servo's own setup: goes over it
+      return_delay_time: 0
     buses:                       # at least one; name -> bus
       main: {protocol: dynamixel2, port: /dev/ttyUSB0, baud: 1000000}
     joints:                      # limits [lo, hi] (rad) of every joint a servo drives
@@ -88,6 +91,13 @@ Sharing a joint (the coupling rule)
     A differential pair (2 servos over the same 2 joints, rows [1, 1] and [-1, 1]) passes; two servos
     both driving ``index_proximal_x`` alone (rows [1] and [1]) do not.
 
+Servo setup (``setup:``, top level and per servo)
+    Register name -> integer value, among ``bridge.servo_setup.SETUP_REGISTERS`` (operating mode,
+    current / torque limits, goal current, position gains, Feetech P/I/D coefficients, return delay
+    time), in the register's raw units. Each must be a register of the servo's model and fit it. At
+    the start of a drive the values are written with torque off and read back
+    (``bridge.servo_setup``); equal values are not rewritten; ``--no-setup`` skips it.
+
 Extra servos (``follow``, ``hold``)
     A servo has exactly one of ``joints``, ``follow`` and ``hold``. A ``follow`` row names joints that
     some servo's ``joints:`` row drives (LEAP's fourth thumb motor following
@@ -122,7 +132,8 @@ from sim.names import FINGERS, JOINT_INDEX, JOINTS, PALM_JOINTS, finger_joints
 from .buses.base import SYNC_READ_MODES
 from .errors import HandFileError
 from .model_data import ModelParser
-from .servo_models import FAMILIES, MODELS, PROTOCOLS, ServoModel
+from .servo_models import FAMILIES, MODELS, PROTOCOLS, ServoModel, encode_value
+from .servo_setup import SETUP_REGISTERS
 
 # Valid servo IDs per protocol (inclusive). Dynamixel 2.0 reserves 0xFD..0xFF; P1 and Feetech 0xFE.
 ID_RANGES: Mapping[str, tuple[int, int]] = MappingProxyType(
@@ -143,7 +154,7 @@ JOINT_GROUPS: Mapping[str, tuple[str, ...]] = MappingProxyType(
     {"palm": PALM_JOINTS, **{f: finger_joints(f) for f in FINGERS}}
 )
 
-_TOP_KEYS = ("name", "speed_limit", "models", "buses", "joints", "unmapped", "servos")
+_TOP_KEYS = ("name", "speed_limit", "models", "setup", "buses", "joints", "unmapped", "servos")
 _BUS_KEYS = ("protocol", "port", "baud", "sync_read")
 _SERVO_KEYS = (
     "id",
@@ -157,6 +168,7 @@ _SERVO_KEYS = (
     "calibration",
     "load_threshold",
     "speed_limit",
+    "setup",
 )
 _CAL_KEYS = ("zero", "direction", "min", "max")
 
@@ -218,6 +230,9 @@ class ServoSpec:
     speed_limit: float  # rad/s at the shaft (the servo's own, else the hand's)
     role: str = "joints"
     hold: float = 0.0  # rad of servo angle, for role "hold" (added to ``offset``)
+    # register name -> value written at start with torque off, verified (``bridge.servo_setup``):
+    # the file's top-level ``setup:`` with this servo's own ``setup:`` over it
+    setup: Mapping[str, int] = field(default_factory=lambda: MappingProxyType({}))
 
     @property
     def drives(self) -> bool:
@@ -461,6 +476,7 @@ class _Validator:
             speed = self.number(data["speed_limit"], "speed_limit", positive=True) or DEFAULT_SPEED_LIMIT
 
         self.known_models = self.models(data.get("models"))
+        self.hand_setup = self.setup_map(data.get("setup"), "setup")
         buses = self.buses(data.get("buses"))
         limits = self.joint_limits(data.get("joints"))
         unmapped = self.unmapped(data.get("unmapped", []))
@@ -710,6 +726,7 @@ class _Validator:
         own_speed = None
         if "speed_limit" in raw:
             own_speed = self.number(raw["speed_limit"], f"{key}.speed_limit", positive=True)
+        setup = self.servo_setup(raw, key, model, sid, label, joints, role)
 
         if missing or len(self.problems) != n_before:
             return None
@@ -729,7 +746,51 @@ class _Validator:
             speed_limit=own_speed if own_speed is not None else speed,
             role=role,
             hold=hold,
+            setup=MappingProxyType(setup),
         )
+
+    def setup_map(self, value: Any, key: str) -> dict[str, tuple[int, str]]:
+        """A ``setup:`` mapping: register name -> (integer value, its dotted key)."""
+        out: dict[str, tuple[int, str]] = {}
+        if value is None:
+            return out
+        raw = self.mapping(value, key)
+        if raw is None:
+            return out
+        for name, v in raw.items():
+            vkey = f"{key}.{name}"
+            if name not in SETUP_REGISTERS:
+                self.problem(vkey, f"not a setup register; setup takes: {', '.join(SETUP_REGISTERS)}")
+                continue
+            n = self.integer(v, vkey)
+            if n is not None:
+                out[str(name)] = (n, vkey)
+        return out
+
+    def servo_setup(
+        self, raw: dict, key: str, model: ServoModel | None, sid: Any, label: Any, joints: dict, role: str
+    ) -> dict[str, int]:
+        """The servo's setup: the file's ``setup:`` with its own over it, each register one its model
+        has and each value one the register holds. A problem names the servo ID, its joints, the
+        register and the value."""
+        merged = dict(self.hand_setup)
+        merged.update(self.setup_map(raw.get("setup"), f"{key}.setup"))
+        if model is None:
+            return {}
+        joint_text = "+".join(joints) if role != "hold" else "hold"
+        who = f"servo {sid} ({label + ': ' if label else ''}{joint_text})"
+        out: dict[str, int] = {}
+        for name, (value, vkey) in merged.items():
+            if not model.has(name):
+                self.problem(vkey, f"{who}: {model.name} has no register {name} (cannot set it to {value})")
+                continue
+            try:
+                encode_value(model.reg(name), value)
+            except ValueError as err:
+                self.problem(vkey, f"{who}: {name} = {value} does not fit the {model.name}'s register: {err}")
+                continue
+            out[name] = value
+        return out
 
     def row(self, value: Any, key: str) -> dict[str, float]:
         raw = self.mapping(value, key)

@@ -205,6 +205,11 @@ def add_drive_options(p: argparse.ArgumentParser) -> None:
         "servos while the fingers close, or none (each cycle reads position and load as one block "
         "either way)",
     )
+    p.add_argument(
+        "--no-setup",
+        action="store_true",
+        help="do not write the hand file's setup: registers at start (operating mode, limits, gains...)",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 

@@ -47,7 +47,9 @@ def drive_source(
     _shared.confirm(f"Move {len(hand.servos)} servos of {hand.name} on {where} with torque on?", args.yes)
     timing = {} if clock is None else {"clock": clock, "sleep": sleep}
     buses = {name: bus_for(hand, name, **({"clock": clock} if clock else {})) for name in hand.buses}
-    config = DriveConfig(rate_hz=args.rate, on_fault=args.on_fault, read_loads=args.loads)
+    config = DriveConfig(
+        rate_hz=args.rate, on_fault=args.on_fault, read_loads=args.loads, setup=not args.no_setup
+    )
     # in real time the loop must not wait for the view: frames it cannot take are dropped
     view = _rerun.open_view(rerun, name=f"{kind} {hand.name}", block=clock is not None, hand=hand,
                             force=args.force)  # fmt: skip
@@ -72,6 +74,7 @@ def drive_source(
             "median_cycle_ms": result.median_cycle_ms,
             "closed_on_load": result.held_joints,
             "warnings": result.warnings,
+            "setup_writes": result.setup_writes,
             "log": str(log.path) if log.created else None,
             "log_rows": rows,
         },

@@ -59,7 +59,9 @@ def run(args: argparse.Namespace) -> int:
         virtual = ManualClock()
         clock, sleep = virtual, virtual.advance
     buses = {name: bus_for(hand, name, clock=clock, obstacle=obstacle) for name in hand.buses}
-    config = DriveConfig(rate_hz=args.rate, on_fault=args.on_fault, read_loads=args.loads)
+    config = DriveConfig(
+        rate_hz=args.rate, on_fault=args.on_fault, read_loads=args.loads, setup=not args.no_setup
+    )
     virtual_time = isinstance(clock, ManualClock)  # nothing waits on the clock: keep every frame
     view = _rerun.open_view(
         rerun, name=f"dry-run {scenario.name}", block=virtual_time, hand=hand, force=args.force
@@ -93,6 +95,7 @@ def run(args: argparse.Namespace) -> int:
         "limit_events": result.limit_events,
         "read_failures": result.read_failures,
         "closed_on_load": result.held_joints,
+        "setup_writes": result.setup_writes,
         "log": str(log.path) if log.created else None,
         "log_rows": rows,
     }

@@ -99,6 +99,10 @@ RULES: MappingProxyType = MappingProxyType(
     {
         "dynamixel2": FirmwareRules(
             name="dynamixel2",
+            # "Data in the EEPROM Area can only be written to if Torque Enable(64) is cleared to 0"
+            # (ROBOTIS e-manual, X series control table, e.g. /docs/en/dxl/x/xc330-m288/#control-table):
+            # Operating Mode (11), Current Limit (38), Return Delay Time (9) among them; an attempt
+            # with torque on is an Access Error (0x07, /docs/en/dxl/protocol2/#error)
             eeprom_locked_by="torque_enable",
             partial_writes=False,
             goal_outside_limits="refuse",

@@ -46,6 +46,13 @@ families:
       led: {address: 65, size: 1}
       status_return_level: {address: 68, size: 1, default: 2}
       hardware_error_status: {address: 70, size: 1, access: r}
+      # 80..84 position D/I/P gains (RAM; XL330/XC330 e-manual control table: P 400, I 0, D 0 at
+      # power-on) and 102 Goal Current, the current cap in current-based position mode (5); the
+      # LEAP Hand API writes exactly these (leap-hand/LEAP_Hand_API python/main.py: 84, 82, 80, 102)
+      position_d_gain: {address: 80, size: 2}
+      position_i_gain: {address: 82, size: 2}
+      position_p_gain: {address: 84, size: 2, default: 400}
+      goal_current: {address: 102, size: 2, sign: twos}
       profile_acceleration: {address: 108, size: 4}
       profile_velocity: {address: 112, size: 4}
       goal_position: {address: 116, size: 4, sign: twos}
@@ -70,6 +77,7 @@ families:
       registers: "https://emanual.robotis.com/docs/en/dxl/x/xl430-w250/#control-table (Present Load 126, 0.1 %, -1000..1000; no Current Limit)"
     registers:
       current_limit: null
+      goal_current: null
       present_current: null
       present_load: {address: 126, size: 2, access: r, sign: twos}
 

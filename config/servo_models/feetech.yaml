@@ -29,6 +29,12 @@ families:
       status_return_level: {address: 8, size: 1, default: 1}
       min_position_limit: {address: 9, size: 2, default: 0}
       max_position_limit: {address: 11, size: 2, default: 4095}
+      # EEPROM setup items (LeRobot feetech/tables.py STS_SMS_SERIES_CONTROL_TABLE; its
+      # configure_motors notes P_Coefficient 32 and D_Coefficient 32 as the defaults)
+      max_torque_limit: {address: 16, size: 2, default: 1000}
+      p_coefficient: {address: 21, size: 1, default: 32}
+      d_coefficient: {address: 22, size: 1, default: 32}
+      i_coefficient: {address: 23, size: 1}
       homing_offset: {address: 31, size: 2, sign_bit: 11}
       operating_mode: {address: 33, size: 1}
       torque_enable: {address: 40, size: 1}
@@ -75,6 +81,11 @@ families:
       status_return_level: {address: 8, size: 1, default: 1}
       min_position_limit: {address: 9, size: 2, default: 0}
       max_position_limit: {address: 11, size: 2, default: 1023}
+      # EEPROM setup items, as on STS (LeRobot feetech/tables.py SCS_SERIES_CONTROL_TABLE)
+      max_torque_limit: {address: 16, size: 2, default: 1000}
+      p_coefficient: {address: 21, size: 1, default: 32}
+      d_coefficient: {address: 22, size: 1, default: 32}
+      i_coefficient: {address: 23, size: 1}
       torque_enable: {address: 40, size: 1}
       acceleration: {address: 41, size: 1}
       goal_position: {address: 42, size: 2}

@@ -1,0 +1,148 @@
+"""Servo setup from the hand file, over the real SDK buses and the emulator's firmware rules: written
+at start with torque off, verified by reading back, equal values not rewritten, Feetech's EEPROM lock
+cleared and set again, ``--no-setup`` skipping it, and every refusal naming the servo ID, its joint,
+the register and the value."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from test_faults_drive import DT, DXL5, sweep
+
+from bridge.buses.mock import ManualClock
+from bridge.buses.registry import create_bus
+from bridge.drive import DriveConfig, DriveFaultError, Driver, bus_for
+from bridge.emulator import EmulatedServoSpec, Emulator
+from bridge.errors import BusError, HandFileError
+from bridge.handfile import load_hand, parse_hand
+from bridge.servo_models import Register, get_model
+from bridge.sources import ReplaySource
+
+LEAP_LIKE = DXL5.replace(
+    "buses:",
+    "setup: {operating_mode: 5, goal_current: 350, position_p_gain: 600, position_d_gain: 200,\n"
+    "        return_delay_time: 0}\nbuses:",
+).replace(
+    "name: index_mcp, joints: {index_proximal_x: 1.0},",
+    "name: index_mcp, joints: {index_proximal_x: 1.0}, setup: {position_p_gain: 450},",
+)
+
+
+def _drive(hand, emu, cycles=10, **config):
+    hand = hand.with_port(emu.port)
+    buses = {name: bus_for(hand, name) for name in hand.buses}
+    driver = Driver(
+        hand, buses, ReplaySource(sweep(hand, cycles), DT), config=DriveConfig(realtime=False, **config)
+    )
+    return driver
+
+
+def _writes_at(servo, address):
+    return [w for w in servo.writes if w.address == address]
+
+
+def test_setup_is_written_with_torque_off_verified_and_not_rewritten_when_equal():
+    hand = parse_hand(LEAP_LIKE, "leap-like.yaml")
+    assert dict(hand.servo(1).setup)["position_p_gain"] == 450  # the servo's own over the file's
+    assert dict(hand.servo(2).setup)["position_p_gain"] == 600
+    with Emulator.from_hand(hand, clock=ManualClock(5.0)) as emu:
+        first = _drive(hand, emu).run()
+        for s in emu.servos:
+            assert s.reg("operating_mode") == 5 and s.reg("goal_current") == 350
+            assert s.reg("position_d_gain") == 200 and s.reg("return_delay_time") == 0
+            assert s.reg("position_p_gain") == (450 if s.id == 1 else 600)
+            # the EEPROM item went in while torque was off (the firmware refuses it otherwise)
+            (mode_write,) = _writes_at(s, 11)
+            assert mode_write.result.value == "ok"
+        assert "servo 1: operating_mode 3 -> 5" in first.setup_writes
+        assert "servo 3: return_delay_time 250 -> 0" in first.setup_writes
+        assert len(first.setup_writes) == 5 * 5
+        # a second start finds every value equal: nothing is written again (EEPROM wears)
+        second = _drive(hand, emu).run()
+        assert second.setup_writes == [] and second.stopped_by == "end"
+        assert all(len(_writes_at(s, 11)) == 1 and len(_writes_at(s, 9)) == 1 for s in emu.servos)
+
+
+def test_no_setup_writes_nothing():
+    hand = parse_hand(LEAP_LIKE, "leap-like.yaml")
+    with Emulator.from_hand(hand, clock=ManualClock(5.0)) as emu:
+        result = _drive(hand, emu, setup=False).run()
+        assert result.setup_writes == [] and result.stopped_by == "end"
+        assert all(s.reg("operating_mode") == 3 and not _writes_at(s, 11) for s in emu.servos)
+
+
+def test_the_emulated_firmware_refuses_eeprom_writes_while_torque_is_on():
+    with Emulator([EmulatedServoSpec(1, "xc330-m288")], "dynamixel2") as emu:
+        with create_bus("dynamixel2", emu.port, 1_000_000, {1: "xc330-m288"}) as bus:
+            bus.set_torque([1], True)
+            with pytest.raises(BusError, match="refused operating_mode=5"):
+                bus.write_register(1, "operating_mode", 5)
+            assert emu.servo(1).reg("operating_mode") == 3
+            bus.write_register(1, "goal_current", 200)  # RAM: fine with torque on
+            bus.set_torque([1], False)
+            bus.write_register(1, "operating_mode", 5)
+            assert emu.servo(1).reg("operating_mode") == 5
+
+
+def test_a_refused_setup_write_names_the_servo_joint_register_and_value():
+    hand = parse_hand(LEAP_LIKE, "leap-like.yaml")
+    real = get_model("xl330-m288")
+    regs = dict(real.registers)
+    regs["operating_mode"] = dataclasses.replace(regs["operating_mode"], access="r")  # type: Register
+    assert isinstance(regs["operating_mode"], Register)
+    stubborn = dataclasses.replace(real, registers=type(real.registers)(regs))
+    specs = [
+        EmulatedServoSpec(s.id, "xl330-m288", model=stubborn if s.id == 2 else None) for s in hand.servos
+    ]
+    with Emulator(specs, "dynamixel2", clock=ManualClock(5.0)) as emu:
+        with pytest.raises(DriveFaultError) as err:
+            _drive(hand, emu).run()
+        assert not any(s.torque for s in emu.servos)
+        assert all(len(s.goal_writes) == 0 for s in emu.servos)  # nothing moved
+    message = str(err.value)
+    assert message.startswith("servo 2 (index_intermediate_x): setup operating_mode = 5 refused")
+    assert err.value.servo_id == 2 and err.value.joint == "index_intermediate_x"
+
+
+def test_feetech_setup_unlocks_the_eeprom_and_locks_it_again():
+    hand = load_hand("tendon5")
+    text = hand.text.replace("servos:", "setup: {p_coefficient: 16, return_delay_time: 0}\nservos:", 1)
+    hand = parse_hand(text, "tendon5.yaml")
+    with Emulator.from_hand(hand, clock=ManualClock(5.0)) as emu:
+        result = _drive(hand, emu).run()
+        assert result.stopped_by == "end"
+        for s in emu.servos:
+            assert s.reg("p_coefficient") == 16 and s.reg("lock") == 1
+            seq = [(w.address, w.data) for w in s.writes if w.address in (21, 55, 7)]
+            # lock 0, P coefficient 16, lock 1; return delay already 0 on STS: not rewritten
+            assert seq == [(55, b"\x00"), (21, b"\x10"), (55, b"\x01")]
+        assert len(result.setup_writes) == 5 and "servo 1: p_coefficient 32 -> 16" in result.setup_writes
+
+
+@pytest.mark.parametrize(
+    ("setup", "field", "fragment"),
+    [
+        ("{speed: 3}", "setup.speed", "not a setup register; setup takes: operating_mode"),
+        (
+            "{goal_current: 100}",
+            "setup.goal_current",
+            "servo 1 (index_mcp: index_proximal_x): xl430-w250 has no register goal_current "
+            "(cannot set it to 100)",
+        ),
+        (
+            "{operating_mode: 300}",
+            "setup.operating_mode",
+            "servo 1 (index_mcp: index_proximal_x): operating_mode = 300 does not fit",
+        ),
+        ("{operating_mode: fast}", "setup.operating_mode", "must be an integer"),
+    ],
+)
+def test_bad_setup_values_are_named_with_their_line(setup, field, fragment):
+    text = DXL5.replace("buses:", f"setup: {setup}\nbuses:").replace("xl330-m288", "xl430-w250")
+    with pytest.raises(HandFileError) as info:
+        parse_hand(text, "hand.yaml")
+    lines = str(info.value).splitlines()
+    assert any(
+        line.startswith("hand.yaml:3: ") and f" {field}: " in line and fragment in line for line in lines
+    ), lines
