@@ -1,5 +1,7 @@
-# differential8: an AmazingHand-style hand. 8 Feetech SCS0009 (SCS protocol, 1 Mbaud), IDs 1-8,
-# in 4 parallel pairs (index, middle, ring, pinky). In a pair the servos turning in opposite
+# differential8: a test hand of differential pairs. 8 Feetech SCS0009 (SCS protocol, 1 Mbaud), IDs
+# 1-8, in 4 parallel pairs (index, middle, ring, pinky). It is not the AmazingHand, which pairs the
+# thumb instead of a pinky and orders its servos otherwise: for that hand use amazinghand_right or
+# amazinghand_left. In a pair the servos turning in opposite
 # directions flex the finger and turning the same way spreads it:
 #   s1 = flex + spread,  s2 = -flex + spread   (so flex = (s1 - s2)/2, spread = (s1 + s2)/2)
 # with flex = <finger>_proximal_x and spread = <finger>_proximal_y. Per-servo offsets absorb the
