@@ -52,6 +52,7 @@ _FAMILY_KEYS = (
     "sources",
     "error_bits",
     "hardware_error_bits",
+    "baud_rates",
     "registers",
     "emulator",
 )
@@ -148,7 +149,7 @@ class ModelParser:
         for k in ("protocol", "byte_order", "eeprom_end"):
             if k in raw:
                 fam[k] = raw[k]
-        for k in ("sources", "error_bits", "hardware_error_bits", "emulator"):
+        for k in ("sources", "error_bits", "hardware_error_bits", "baud_rates", "emulator"):
             if k in raw:
                 merged = dict(fam.get(k, {}))
                 merged.update(_mapping(self, loc, raw[k], f"{key}.{k}"))
@@ -176,6 +177,11 @@ class ModelParser:
                     text, str
                 ):
                     self.problem(loc, f"{key}.{k}.{bit}", "must map one bit (0x01..0x80) to a name")
+        for code, bps in fam.get("baud_rates", {}).items():
+            if not (_is_int(code) and 0 <= code <= 0xFF and _is_int(bps) and bps > 0):
+                self.problem(
+                    loc, f"{key}.baud_rates.{code}", "must map a register value 0..255 to a baud (bit/s)"
+                )
         self.families[name] = fam
 
     # ---------------------------------------------------------------- models
@@ -214,6 +220,7 @@ class ModelParser:
                 "byte_order": family["byte_order"],
                 "error_bits": dict(family.get("error_bits", {})),
                 "hardware_error_bits": dict(family.get("hardware_error_bits", {})),
+                "baud_rates": dict(family.get("baud_rates", {})),
                 "registers": {},
                 "emulator": dict(family.get("emulator", {})),
                 "sources": {"registers": family.get("sources", {}).get("registers")},
@@ -264,6 +271,7 @@ class ModelParser:
             registers=MappingProxyType(dict(regs)),
             error_bits=MappingProxyType(dict(base["error_bits"])),
             hardware_error_bits=MappingProxyType(dict(base["hardware_error_bits"])),
+            baud_rates=MappingProxyType(dict(base.get("baud_rates", {}))),
             sources=MappingProxyType({k: str(v) for k, v in sources.items() if v is not None}),
             emulator=MappingProxyType(_frozen(emulator)),
             defined_at=loc.where(key),
@@ -457,6 +465,7 @@ def _model_fields(m) -> dict[str, Any]:
         "byte_order": m.byte_order,
         "error_bits": dict(m.error_bits),
         "hardware_error_bits": dict(m.hardware_error_bits),
+        "baud_rates": dict(m.baud_rates),
         "registers": dict(m.registers),
         "emulator": {k: dict(v) if isinstance(v, Mapping) else v for k, v in m.emulator.items()},
         "sources": dict(m.sources),

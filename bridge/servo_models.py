@@ -55,6 +55,8 @@ class ServoModel:
     hardware_error_bits: MappingProxyType = field(repr=False)  # for X-series register 70
     # the firmware answers FAST_SYNC_READ (0x8A, Dynamixel 2.0): one merged status for all servos
     fast_sync_read: bool = False
+    # Baud Rate register value -> bit/s (the firmware's table); empty where the data gives none
+    baud_rates: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), repr=False)
     sources: MappingProxyType = field(
         default_factory=lambda: MappingProxyType({}), repr=False
     )  # fact -> source
@@ -80,6 +82,10 @@ class ServoModel:
 
     def has(self, name: str) -> bool:
         return name in self.registers
+
+    def baud_code(self, baud: int) -> int | None:
+        """The Baud Rate register value for ``baud`` bit/s, or None if the firmware has none for it."""
+        return next((code for code, bps in self.baud_rates.items() if bps == baud), None)
 
 
 def _load_shipped() -> tuple[MappingProxyType, MappingProxyType]:

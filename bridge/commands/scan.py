@@ -30,12 +30,22 @@ def _ids(text: str) -> list[int]:
     return list(dict.fromkeys(out))
 
 
+def _baud_or_all(text: str) -> int | str:
+    return "all" if text.strip().lower() == "all" else BAUD(text)
+
+
 def configure(p: argparse.ArgumentParser) -> None:
     from bridge.buses.registry import PROTOCOL_CHOICES
 
     p.add_argument("--port", required=True, metavar="PORT", help="serial port (device, pty path or URL)")
     p.add_argument("--protocol", required=True, choices=[c for c in PROTOCOL_CHOICES if c != "mock"])
-    p.add_argument("--baud", type=BAUD, default=1_000_000, metavar="B", help="baud rate (default 1000000)")
+    p.add_argument(
+        "--baud",
+        type=_baud_or_all,
+        default=1_000_000,
+        metavar="B|all",
+        help="baud rate (default 1000000), or 'all': every baud the protocol allows, one after another",
+    )
     p.add_argument(
         "--ids",
         type=_ids,
@@ -51,10 +61,13 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from bridge.buses.registry import create_bus
+    from bridge.handfile import BAUD_RATES
+    from bridge.ports import Found
     from bridge.progress import Progress
     from sim.infra.errors import ConfigError
 
-    bus = create_bus(args.protocol, args.port, args.baud, {})
+    bauds = list(BAUD_RATES[args.protocol]) if args.baud == "all" else [args.baud]
+    bus = create_bus(args.protocol, args.port, bauds[0], {})
     ids = list(args.ids if args.ids is not None else bus.id_range)
     outside = [i for i in ids if i not in bus.id_range]
     if outside:
@@ -62,21 +75,26 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(
             f"{args.protocol} servo IDs are {r.start}..{r.stop - 1}; {outside[0]} is outside", where="--ids"
         )
-    with bus:
-        progress = Progress("scan")
-        found = []
-        for k, sid in enumerate(ids, 1):
-            found.extend(bus.scan([sid]))
-            progress.update(k, len(ids), "ping", 0.035)
-        progress.done()
+    progress = Progress("scan")
+    found: list[Found] = []
+    total = len(bauds) * len(ids)
+    for k, baud in enumerate(bauds):
+        with create_bus(args.protocol, args.port, baud, {}) as bus:
+            for j, sid in enumerate(ids, 1):
+                found.extend(Found(baud, i, n, m) for i, n, m in bus.scan([sid]))
+                progress.update(
+                    k * len(ids) + j, total, f"ping at {baud}" if len(bauds) > 1 else "ping", 0.035
+                )
+    progress.done()
     if args.json:
-        json.dump([{"id": i, "model_number": n, "model": m} for i, n, m in found], sys.stdout, indent=2)
+        rows = [{"baud": f.baud, "id": f.id, "model_number": f.model_number, "model": f.model} for f in found]
+        json.dump(rows, sys.stdout, indent=2)
         print()
         return 0
     if not found:
-        print(f"no servos answered on {args.port} ({args.protocol}, {args.baud} baud)")
+        print(f"no servos answered on {args.port} ({args.protocol}, {', '.join(map(str, bauds))} baud)")
         return 1
-    print(f"{'id':>3}  {'model':<12} model number")
-    for sid, number, name in found:
-        print(f"{sid:>3}  {name or 'unknown':<12} {number}")
+    print(f"{'baud':>8}  {'id':>3}  {'model':<12} model number")
+    for f in found:
+        print(f"{f.baud:>8}  {f.id:>3}  {f.model or 'unknown':<12} {f.model_number}")
     return 0

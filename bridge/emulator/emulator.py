@@ -30,6 +30,7 @@ import threading
 import time
 import tty
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 from sim.infra.errors import ConfigError
 
@@ -66,7 +67,7 @@ class EmulatorConfigError(BridgeError, ConfigError):
         ConfigError.__init__(self, message, key=key, where=where)
 
 
-def _validate(servos: Sequence[EmulatedServoSpec], protocol: str, faults: FaultSpec) -> None:
+def _validate(servos: Sequence[EmulatedServoSpec], protocol: str, faults: FaultSpec, baud: int) -> None:
     problems: list[str] = []
     if protocol not in RULES:
         raise EmulatorConfigError(f"unknown protocol {protocol!r}; the emulator speaks: {', '.join(RULES)}")
@@ -100,6 +101,9 @@ def _validate(servos: Sequence[EmulatedServoSpec], protocol: str, faults: FaultS
                 problems.append(f"{where}: model {model.name} has no register {name!r}")
         if s.speed is not None and not s.speed > 0:
             problems.append(f"{where}: speed {s.speed} must be positive (ticks/s)")
+        if model.baud_rates and baud not in model.baud_rates.values() and "baud_rate" not in s.registers:
+            rates = ", ".join(str(b) for b in sorted(model.baud_rates.values()))
+            problems.append(f"{where}: a {model.name} cannot run at {baud} baud; its firmware takes: {rates}")
     for e in faults.events:
         if e.servo_id is not None and e.servo_id not in seen:
             problems.append(f"--faults: {e}: no servo with ID {e.servo_id} on this bus")
@@ -107,6 +111,16 @@ def _validate(servos: Sequence[EmulatedServoSpec], protocol: str, faults: FaultS
         problems.append("no servos to emulate")
     if problems:
         raise EmulatorConfigError("\n".join(problems))
+
+
+def _at_baud(spec: EmulatedServoSpec, baud: int) -> EmulatedServoSpec:
+    """The spec with its Baud Rate register set to the emulator's line speed (unless it gives one): the
+    servos of an emulated bus have been set to that bus's baud, as a real hand's have."""
+    model = spec.model or MODELS[str(spec.model_name).lower()]
+    code = model.baud_code(baud)
+    if code is None or "baud_rate" in spec.registers or not model.has("baud_rate"):
+        return spec
+    return replace(spec, registers={**spec.registers, "baud_rate": code})
 
 
 class Emulator:
@@ -136,7 +150,7 @@ class Emulator:
         history: int = HISTORY,
     ):
         spec = faults if isinstance(faults, FaultSpec) else parse_faults(faults)
-        _validate(servos, protocol, spec)
+        _validate(servos, protocol, spec, int(baud))
         self.protocol = protocol
         self.rules = RULES[protocol]
         self.wire_timing = wire_timing
@@ -145,9 +159,12 @@ class Emulator:
         self._clock = clock
         self._lock = threading.RLock()
         self._servos: dict[int, EmulatedServo] = {
-            s.id: EmulatedServo(s, self.rules, self._lock, clock, history)
+            s.id: EmulatedServo(_at_baud(s, self.baud), self.rules, self._lock, clock, history)
             for s in sorted(servos, key=lambda s: s.id)
         }
+        self._moves: list[tuple[EmulatedServo, int, int]] = []
+        for servo in self._servos.values():
+            servo.moved = self._readdress
         self._firmware = FIRMWARE[protocol](self.rules, self._servos)
         self._codec = codec_for(protocol)
         self._injector = FaultInjector(spec)
@@ -364,6 +381,26 @@ class Emulator:
             with self._processed:
                 self._processed.notify_all()
 
+    def _readdress(self, servo: EmulatedServo, old: int, new: int) -> None:
+        """A write changed a servo's ID register (called by the servo, under the lock): it answers at
+        ``new`` once the replies to this packet are out (``_serve``)."""
+        self._moves.append((servo, old, new))
+
+    def _apply_moves(self) -> None:
+        """Re-address the servos whose ID register was written, as firmware does. Two servos on one ID
+        (which a real bus allows, and which garbles every reply to it) are not modelled: the servo
+        moving onto a taken ID keeps answering at its old one."""
+        moves, self._moves = self._moves, []
+        for servo, old, new in moves:
+            if self._servos.get(old) is servo and new not in self._servos:
+                servo.id = new
+                del self._servos[old]
+                self._servos[new] = servo
+        if moves:
+            ordered = dict(sorted(self._servos.items()))
+            self._servos.clear()
+            self._servos.update(ordered)  # the same dict: the firmware holds it
+
     def _apply(self, events: list[FaultEvent]) -> None:
         for e in events:
             if e.kind == "vanish":
@@ -406,7 +443,10 @@ class Emulator:
             if self._clock is time.monotonic:
                 now = end  # the servo acts when the last byte is in
         with self._lock:
+            self._firmware.line_baud = baud_of(self._slave, self.baud)
             replies = self._firmware.handle(packet, now)
+            if self._moves:
+                self._apply_moves()
         if replies:
             self._send(replies, number, byte_s)
 

@@ -62,6 +62,9 @@ class Firmware:
     def __init__(self, rules: FirmwareRules, servos: Mapping[int, EmulatedServo]):
         self.rules = rules
         self.servos = servos
+        # the speed the client's line runs at (set by the emulator before each packet): a servo whose
+        # Baud Rate register says another speed does not understand the packet (``hears``)
+        self.line_baud = 0
 
     # hooks
     def status(self, servo: EmulatedServo, result: WriteResult, params: bytes = b"") -> bytes:
@@ -76,10 +79,10 @@ class Firmware:
     # dispatch
     def _live(self, sid: int) -> EmulatedServo | None:
         s = self.servos.get(sid)
-        return None if s is None or s.dead else s
+        return None if s is None or s.dead or not s.hears(self.line_baud) else s
 
     def _all_live(self) -> list[EmulatedServo]:
-        return [s for _, s in sorted(self.servos.items()) if not s.dead]
+        return [s for _, s in sorted(self.servos.items()) if not s.dead and s.hears(self.line_baud)]
 
     def handle(self, inst: Instruction, now: float) -> list[Reply]:
         """The replies to ``inst``, in the order they go on the wire."""

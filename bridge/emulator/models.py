@@ -78,6 +78,7 @@ class FirmwareRules:
     ``sync_read`` (and ``fast_sync_read`` for 0x8A).
     ``memory_size``: bytes of control table (reads beyond are an error).
     ``torque_values``: the values Torque Enable accepts (others: Data Range error); empty: any.
+    ``homing_offset``: how the ``homing_offset`` register moves the readings (see the field).
     """
 
     name: str
@@ -92,6 +93,9 @@ class FirmwareRules:
     bulk_read: bool
     memory_size: int
     torque_values: frozenset = frozenset({0, 1})
+    # how a model's homing_offset register moves its readings: "add" (Dynamixel X: present = encoder
+    # + offset), "subtract_wrapped" (Feetech STS: (encoder - offset) mod one turn), or None
+    homing_offset: str | None = None
 
 
 _ALL = frozenset({"read", "write"})
@@ -113,6 +117,9 @@ RULES: MappingProxyType = MappingProxyType(
             sync_read=True,
             bulk_read=True,
             memory_size=228,
+            # "Present Position(132) = Actual Position + Homing Offset(20)": e-manual X series,
+            # e.g. /docs/en/dxl/x/xc330-m288/#homing-offset
+            homing_offset="add",
         ),
         "dynamixel1": FirmwareRules(
             name="dynamixel1",
@@ -140,6 +147,8 @@ RULES: MappingProxyType = MappingProxyType(
             bulk_read=False,
             memory_size=86,
             torque_values=frozenset(),  # 128 = "calibrate the middle" on STS; stored, torque stays off
+            # register 31, "position correction": the reading is the encoder minus it, within a turn
+            homing_offset="subtract_wrapped",
         ),
         "feetech-scs": FirmwareRules(
             name="feetech-scs",
@@ -154,6 +163,8 @@ RULES: MappingProxyType = MappingProxyType(
             bulk_read=False,
             memory_size=86,
             torque_values=frozenset(),  # 128 = "calibrate the middle" on STS; stored, torque stays off
+            # register 31, "position correction": the reading is the encoder minus it, within a turn
+            homing_offset="subtract_wrapped",
         ),
     }
 )

@@ -7,9 +7,10 @@ servo moves toward its goal at its speed limit while torque is on, and stops at 
 
 Positions are in the frame the servo reports (present and goal position). Feetech STS firmware
 reports ``(encoder - homing offset) mod 4096`` (register 31, "position correction"), which moves the
-encoder's 4095/0 seam; :meth:`EmulatedServo.set_position` takes the encoder position (a hand turning
-the horn), and writing the offset re-labels the shaft's present position accordingly. Dynamixel
-homing offsets are not modelled (the register is stored, readings are unchanged).
+encoder's 4095/0 seam; Dynamixel X firmware reports ``encoder + Homing Offset (20)`` ("Present
+Position = Actual Position + Homing Offset", ROBOTIS e-manual, X series #homing-offset), unwrapped.
+:meth:`EmulatedServo.set_position` takes the encoder position (a hand turning the horn), and writing
+the offset re-labels the shaft's present position accordingly (``FirmwareRules.homing_offset``).
 
 Thread safety: every public method takes the emulator's lock, so tests may inspect a servo while the
 emulator thread answers requests.
@@ -120,7 +121,11 @@ class EmulatedServo:
         for name, reg in regs.items():
             for a in range(reg.address, reg.address + reg.size):
                 self._owner[a] = name
-        self._offset_applies = rules.name.startswith("feetech") and self.model.has("homing_offset")
+        # the homing offset as the firmware applies it (``FirmwareRules.homing_offset``): the reading is
+        # encoder - sign·offset, wrapped to a turn where the firmware wraps it
+        mode = rules.homing_offset if self.model.has("homing_offset") else None
+        self._offset_sign = {"subtract_wrapped": 1, "add": -1}.get(mode or "", 0)
+        self._offset_wraps = mode == "subtract_wrapped"
         self._turn = int(self.model.ticks_per_rev)
         lo, hi = self.model.tick_range
         self.limits: tuple[int, int] = tuple(spec.limits) if spec.limits else (lo, hi)  # type: ignore[assignment]
@@ -137,6 +142,9 @@ class EmulatedServo:
         self.writes: deque[WriteRecord] = deque(maxlen=history)
         self.goal_writes: deque[GoalWrite] = deque(maxlen=history)
         self._violations: list[GoalWrite] = []
+        # called as moved(servo, old_id, new_id) when a write changes its ID register: the emulator
+        # answers it at the new ID from the next packet on, as the firmware does
+        self.moved: Callable[[EmulatedServo, int, int], None] | None = None
         self.counters: dict[str, int] = dict.fromkeys(
             ("pings", "reads", "writes", "refused", "violations", "replies", "dropped", "corrupted", "late"),
             0,
@@ -443,20 +451,37 @@ class EmulatedServo:
             self._mem[self._torque_address] = 0
         self._touch(touched)
         if "homing_offset" in touched and self._offset() != old_offset:
-            self._pos = float((self._pos + old_offset - self._offset()) % self._turn)
+            self._pos = self._wrap(self._pos + old_offset - self._offset())
             self._shown = None
             self._refresh(0.0, self._pos)
+        if "id" in touched and self._get("id") != self.id and self.moved is not None:
+            self.moved(self, self.id, self._get("id"))  # the reply to this write still has the old ID
         return result
+
+    def hears(self, baud: int) -> bool:
+        """Whether the servo understands a line at ``baud`` bit/s: its Baud Rate register's speed
+        (``ServoModel.baud_rates``) is that one. A servo at another speed sees noise and stays silent,
+        as every firmware does. A model without a baud table hears every speed."""
+        bps = self._derived.get("baud")
+        if bps is None:
+            table = self.model.baud_rates
+            bps = table.get(self._get("baud_rate"), -1) if table and self.model.has("baud_rate") else 0
+            self._derived["baud"] = bps
+        return bps == 0 or bps == baud
 
     def _offset(self) -> int:
         """The Feetech homing offset the readings subtract (0 where the model has none modelled)."""
-        return self._get("homing_offset") if self._offset_applies else 0
+        return self._offset_sign * self._get("homing_offset") if self._offset_sign else 0
+
+    def _wrap(self, ticks: float) -> float:
+        """A reading in the reported frame: wrapped to one turn where the firmware wraps it."""
+        return float(ticks % self._turn) if self._offset_wraps else float(ticks)
 
     def reboot(self, now: float) -> None:
         """REBOOT: faults cleared, torque off, RAM back to power-on values, holding where it is."""
         self._advance(now)
         offset = self._offset()
-        pos = float((self._pos + offset) % self._turn) if offset else self._pos  # the shaft stays put
+        pos = self._wrap(self._pos + offset) if offset else self._pos  # the shaft stays put
         self._fault_bits = 0
         self._power_on()
         self._pos = pos
@@ -519,7 +544,7 @@ class EmulatedServo:
         with self._lock:
             self._advance()
             offset = self._offset()
-            self._pos = float((ticks - offset) % self._turn if offset else ticks)
+            self._pos = self._wrap(ticks - offset) if offset else float(ticks)
             self._refresh(0.0, self._pos)
 
     @property

@@ -28,6 +28,8 @@ families:
       0x08: motor encoder
       0x10: electrical shock
       0x20: overload
+    # Baud Rate (8): value -> bps (e-manual, e.g. /docs/en/dxl/x/xc330-m288/#baud-rate8)
+    baud_rates: {0: 9600, 1: 57600, 2: 115200, 3: 1000000, 4: 2000000, 5: 3000000, 6: 4000000, 7: 4500000}
     registers:
       model_number: {address: 0, size: 2, access: r}
       firmware_version: {address: 6, size: 1, access: r}
@@ -94,6 +96,7 @@ families:
       0x01: overload
       0x02: overheating
       0x04: input voltage
+    baud_rates: {0: 9600, 1: 57600, 2: 115200, 3: 1000000}   # e-manual xl320 #baud-rate
     registers:
       model_number: {address: 0, size: 2, access: r}
       firmware_version: {address: 2, size: 1, access: r}
@@ -138,6 +141,8 @@ families:
       0x10: checksum
       0x20: overload
       0x40: instruction
+    # Baud Rate (4): bps = 2,000,000 / (value + 1); the e-manual's table of values (ax-12a #baud-rate)
+    baud_rates: {1: 1000000, 3: 500000, 4: 400000, 7: 250000, 9: 200000, 16: 115200, 34: 57600, 103: 19200, 207: 9600}
     registers:
       model_number: {address: 0, size: 2, access: r}
       firmware_version: {address: 2, size: 1, access: r}

@@ -19,6 +19,8 @@ families:
       0x04: overheating
       0x08: over-current
       0x20: overload
+    # Baud Rate (6): value -> bps (FTServo SMS_STS.h / SCSCL.h: SMS_STS_1M 0 ... SMS_STS_38400 7)
+    baud_rates: {0: 1000000, 1: 500000, 2: 250000, 3: 128000, 4: 115200, 5: 76800, 6: 57600, 7: 38400}
     registers:
       firmware_major: {address: 0, size: 1, access: r}
       firmware_minor: {address: 1, size: 1, access: r}
@@ -71,6 +73,8 @@ families:
       0x04: overheating
       0x08: over-current
       0x20: overload
+    # Baud Rate (6): value -> bps (FTServo SMS_STS.h / SCSCL.h: SMS_STS_1M 0 ... SMS_STS_38400 7)
+    baud_rates: {0: 1000000, 1: 500000, 2: 250000, 3: 128000, 4: 115200, 5: 76800, 6: 57600, 7: 38400}
     registers:
       firmware_major: {address: 0, size: 1, access: r}
       firmware_minor: {address: 1, size: 1, access: r}

@@ -186,11 +186,25 @@ def test_group_sync_read_is_not_available_without_params(bus):
 
 
 def test_setbaudrate_reopen_keeps_the_pty_alive(bus):
-    _emu, port, ph = bus
+    emu, port, ph = bus
+    emu.servo(1).set_reg("baud_rate", 1)  # servo 1 at 57600 (Baud Rate 1), the others at 1 Mbaud
     assert port.setBaudRate(57600)  # closes and reopens the slave
     assert ph.ping(port, 1)[1] == COMM_SUCCESS
+    assert ph.ping(port, 5)[1] != COMM_SUCCESS  # a servo at another speed does not understand
     assert port.setBaudRate(1_000_000)
     assert ph.ping(port, 5)[1] == COMM_SUCCESS
+    assert ph.ping(port, 1)[1] != COMM_SUCCESS
+
+
+def test_a_servo_answers_only_at_the_speed_its_baud_register_says(bus):
+    emu, port, ph = bus
+    for baud in (115_200, 2_000_000, 4_000_000):
+        code = emu.servo(2).model.baud_code(baud)
+        emu.servo(2).set_reg("baud_rate", code)
+        assert ph.ping(port, 2)[1] != COMM_SUCCESS
+        assert port.setBaudRate(baud)
+        assert ph.ping(port, 2)[1] == COMM_SUCCESS
+        assert port.setBaudRate(1_000_000)
 
 
 def test_bulk_write_and_fast_bulk_read(bus):

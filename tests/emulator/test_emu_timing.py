@@ -31,7 +31,8 @@ def test_sleep_until_reaches_the_deadline():
 
 
 def test_ping_takes_the_wire_time_at_the_baud_the_client_set(emulator, dxl_port):
-    specs = [EmulatedServoSpec(1, "xl330-m288", registers={"return_delay_time": 0})]
+    # the servo set to 57600 (Baud Rate 1): one at another speed would not understand the client
+    specs = [EmulatedServoSpec(1, "xl330-m288", registers={"return_delay_time": 0, "baud_rate": 1})]
     emu = emulator(specs, "dynamixel2", wire_timing=True)
     port, ph = dxl_port(emu.port, baud=57600), PacketHandler(2.0)
     assert emu.client_baud == 57600
