@@ -72,6 +72,7 @@ from sim.infra.errors import ConfigError
 from sim.names import FINGERS, finger_joints
 
 from .buses.base import Bus
+from .calibrate_view import LiveView
 from .calibration import (
     CalibrationResult,
     RangeCheck,
@@ -314,6 +315,7 @@ class CalibrationSession:
     - ``each``: "finger" or "servo" (the steps); ``zero_pose``: record zeros (else keep the file's).
     - ``margin``: degrees kept clear of each recorded end; ``interval_s``: sampling period (s).
     - ``output``: the file to write (default: the hand file); ``yes``: write without asking.
+    - ``live``: a ``LiveView`` that shows each servo's position and min/max during the steps.
 
     ``sampler`` is the running ``PositionSampler`` while the steps run (tests wait on it).
     """
@@ -331,6 +333,7 @@ class CalibrationSession:
         interval_s: float = 0.02,
         output: str | Path | None = None,
         yes: bool = False,
+        live: LiveView | None = None,
     ):
         if not margin >= 0:
             raise ConfigError(f"must be >= 0 degrees, got {margin}", key="--margin", where="calibrate")
@@ -344,6 +347,7 @@ class CalibrationSession:
         self.interval_s = interval_s
         self.output = Path(output) if output is not None else Path(hand.path)
         self.yes = yes
+        self.live = live
         self.jointmap = JointMap(hand)
         self.ids_on = {name: [s.id for s in hand.servos_on(name)] for name in self.buses}
         self.sampler: PositionSampler | None = None
@@ -392,7 +396,13 @@ class CalibrationSession:
             self.write(f"Step {k}/{len(self.steps)}, {step.title}: {step.text}")
             marks = {sid: max(0, self.sampler.count(sid) - 1) for sid in step.servo_ids}
             self.write(ENTER)
-            self.read_line()
+            if self.live is not None:  # each servo's position and min/max so far, while moving
+                self.live.start([self.hand.servo(s) for s in step.servo_ids], self.sampler.samples, marks)
+            try:
+                self.read_line()
+            finally:
+                if self.live is not None:
+                    self.live.stop()
             self._catch_up()
             if step.zero_pose:
                 self._record_zero()

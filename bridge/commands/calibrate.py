@@ -63,6 +63,7 @@ def _write(text: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from bridge.calibrate_session import CalibrationAbortedError, CalibrationSession
+    from bridge.calibrate_view import LiveView
     from bridge.drive import bus_for
     from sim.infra.errors import ConfigError
 
@@ -92,6 +93,7 @@ def run(args: argparse.Namespace) -> int:
         margin=args.margin,
         output=output,
         yes=args.yes,
+        live=LiveView(sys.stdout),  # in place on a terminal, plain lines now and then elsewhere
     )
     try:
         session.run()
