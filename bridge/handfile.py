@@ -139,7 +139,7 @@ from .servo_setup import SETUP_REGISTERS
 ID_RANGES: Mapping[str, tuple[int, int]] = MappingProxyType(
     {"dynamixel1": (0, 253), "dynamixel2": (0, 252), "feetech-sts": (0, 253), "feetech-scs": (0, 253)}
 )
-# Baud rates each SDK's PortHandler accepts (dynamixel_sdk 4.1, scservo_sdk 1.0; see protocols.md §4).
+# Baud rates each SDK's PortHandler accepts (dynamixel_sdk 4.1, scservo_sdk 1.0; see docs/protocols.md §4).
 _DXL_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600, 1000000, 1152000)
 _DXL_BAUDS += (2000000, 2500000, 3000000, 3500000, 4000000)
 _SCS_BAUDS = (4800, 9600, 14400, 19200, 38400, 57600, 115200, 128000, 250000, 500000, 1000000)

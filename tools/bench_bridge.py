@@ -5,7 +5,7 @@
                           [--wire-timing [--return-delay-us US]] [--read SCHEME]
 
 For each protocol (default: all four) it prints the median time per cycle and the bytes on the wire
-per cycle next to the protocol's minimum for that transaction (protocols.md §5; sync write + sync
+per cycle next to the protocol's minimum for that transaction (docs/protocols.md §5; sync write + sync
 read of each servo's present block -- position through load, as the drive reads them -- or + one
 READ per servo on Dynamixel 1.0). Without --port it starts the emulator on a pty, in
 a child process so it does not share the GIL with the bus being measured (--in-process: in a
@@ -14,7 +14,7 @@ emulator started elsewhere); --port needs exactly one --protocol. --json prints 
 
 With --wire-timing the emulator delays every byte by its time on the wire at the baud and every reply
 by the servos' return delay (--return-delay-us, default 0 as LeRobot configures it); the table then
-shows the achieved cycle rate next to the wire-limited maximum (protocols.md §5) and their ratio.
+shows the achieved cycle rate next to the wire-limited maximum (docs/protocols.md §5) and their ratio.
 
 --read picks how the present blocks are read: "model" (default: as the model data says -- a
 FAST_SYNC_READ on X series, a SYNC_READ on STS, one READ per servo on AX-12A and SCS0009), "fast",

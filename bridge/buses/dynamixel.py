@@ -3,7 +3,7 @@
 Per cycle, goals go out as one SYNC_WRITE (``GroupSyncWrite``); positions and currents come back
 with one SYNC_READ (``GroupSyncRead``'s request; the replies are collected by ID, see ``sdkbus``)
 on Protocol 2.0. Protocol 1.0 has no SYNC_READ, so each servo is read with its own READ. The SDK's
-``GroupBulkRead`` is not used: under Protocol 1.0 it is broken in SDK 4.1.0 (protocols.md §2).
+``GroupBulkRead`` is not used: under Protocol 1.0 it is broken in SDK 4.1.0 (docs/protocols.md §2).
 
 Status error byte: Protocol 2.0 carries an error number (bits 0-6: an instruction the servo
 refused) and an alert bit (bit 7: a hardware fault, whose names are read from Hardware Error Status,
@@ -28,7 +28,7 @@ from bridge.wire.crc import crc16
 
 __all__ = ["Dynamixel1Bus", "Dynamixel2Bus", "DynamixelBus"]
 
-# Protocol 2.0 status error numbers (protocols.md §1.4).
+# Protocol 2.0 status error numbers (docs/protocols.md §1.4).
 P2_ERROR_NUMBERS = {
     0x01: "result fail",
     0x02: "instruction error",

@@ -2,7 +2,7 @@
 (big-endian, e.g. SCS0009).
 
 Byte order. The SDK keeps its byte order in a module global (``SCS_END``) that ``PacketHandler(e)``
-sets, so two Feetech buses of different series in one process would fight over it (protocols.md
+sets, so two Feetech buses of different series in one process would fight over it (docs/protocols.md
 §3.2). These buses never touch it: the packet handler is made directly (its framing -- checksum,
 header search, lengths -- does not depend on the order), every register value is encoded and decoded
 here per servo model (``servo_models.to_bytes`` / ``from_bytes``), and the SDK only ever sees raw

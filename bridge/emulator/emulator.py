@@ -8,7 +8,7 @@ Usage (a library first)::
         ...
         emu.servo(1).goal_writes, emu.violations, emu.counters
 
-The emulator keeps its own slave fd open (protocols.md §4: when every slave fd closes, as during the
+The emulator keeps its own slave fd open (docs/protocols.md §4: when every slave fd closes, as during the
 SDK's close-and-reopen in ``setBaudRate``, reads on the master fail with EIO) and makes the slave raw.
 One emulator is one bus (one protocol). Each instruction packet is handled in arrival order and its
 replies are written before the next packet is read, so replies go out in request order.

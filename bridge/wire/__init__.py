@@ -4,7 +4,7 @@
 - ``packets``: instruction codes and the decoded packet dataclasses.
 - ``protocol2``: Dynamixel 2.0 framing, byte stuffing, stream parser, params of each instruction.
 - ``protocol1``: the FF FF ID LEN framing of Dynamixel 1.0 and Feetech.
-- ``sizes``: bytes per transaction and the wire-limited cycle rate (protocols.md §5).
+- ``sizes``: bytes per transaction and the wire-limited cycle rate (docs/protocols.md §5).
 """
 
 from __future__ import annotations

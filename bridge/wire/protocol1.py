@@ -1,6 +1,6 @@
 """Dynamixel Protocol 1.0 packets, whose framing Feetech SCS/STS share: build, parse, stream parser.
 
-Framing (protocols.md §2, §3.1)::
+Framing (docs/protocols.md §2, §3.1)::
 
     instruction  FF FF | ID | LEN | INST | params... | CHK
     status       FF FF | ID | LEN | ERR  | params... | CHK      LEN = len(params) + 2

@@ -1,6 +1,6 @@
 """Dynamixel Protocol 2.0 packets: build, parse, byte stuffing, and a streaming parser.
 
-Framing (protocols.md §1.1)::
+Framing (docs/protocols.md §1.1)::
 
     instruction  FF FF FD 00 | ID | LEN_L LEN_H | INST | params... | CRC_L CRC_H
     status       FF FF FD 00 | ID | LEN_L LEN_H | 55 | ERR | params... | CRC_L CRC_H

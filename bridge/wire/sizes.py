@@ -1,4 +1,4 @@
-"""Bytes on the wire per transaction, and the cycle rate the wire allows (protocols.md §5).
+"""Bytes on the wire per transaction, and the cycle rate the wire allows (docs/protocols.md §5).
 
 A control cycle = one sync write of N goals (L_w bytes each) + one read of N present values (L_r
 bytes each): a sync read where the protocol has it, else one READ per servo (Dynamixel 1.0). The

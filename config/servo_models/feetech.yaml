@@ -179,7 +179,7 @@ models:
     fast_sync_read: false
     sources:
       model_number: LeRobot src/lerobot/motors/feetech/tables.py MODEL_NUMBER_TABLE (scs0009 = 1284, big-endian at address 3)
-      sync_read: rustypot src/servo/feetech/scs0009.rs declares supports_sync_read = false (the wording quoted in issue 11 was not found in the stored revision); LeRobot FeetechMotorsBus refuses sync_read on the SCS protocol (protocols.md 3.3); the AmazingHand drives its SCS0009s with sync write only (servo-hands.md)
+      sync_read: rustypot src/servo/feetech/scs0009.rs declares supports_sync_read = false (the wording quoted in issue 11 was not found in the stored revision); LeRobot FeetechMotorsBus refuses sync_read on the SCS protocol (docs/protocols.md 3.3); the AmazingHand drives its SCS0009s with sync write only (pollen-robotics/AmazingHand PythonExample, rustypot Scs0009PyController)
       fast_sync_read: Feetech has no FAST_SYNC_READ instruction (scservo_sdk scservo_def.py)
     emulator:
       max_speed_rpm: 100.0  # 2048 ticks/s: 0.1 s/60 degrees at 4.8 V

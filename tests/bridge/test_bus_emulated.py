@@ -1,5 +1,5 @@
 """SDK buses over the emulator, beyond the contract: bytes on the wire per cycle equal the protocol's
-minimum (protocols.md §5), STS and SCS buses in one process, lossy links (no stale value passed on
+minimum (docs/protocols.md §5), STS and SCS buses in one process, lossy links (no stale value passed on
 as fresh, every fault retried and counted), and the benchmark tool."""
 
 from __future__ import annotations

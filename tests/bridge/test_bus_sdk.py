@@ -1,5 +1,5 @@
 """The SDK buses without an emulator: the exact bytes they put on a pty (checked against the captures
-in protocols.md), the Feetech byte-order global, ports as URLs, and missing/busy ports."""
+in docs/protocols.md), the Feetech byte-order global, ports as URLs, and missing/busy ports."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Wire codecs against the byte strings of ../shared/reference/protocols.md, plus stream parsing."""
+"""Wire codecs against byte strings from the ROBOTIS e-manual and the vendor SDKs (docs/protocols.md), plus
+stream parsing."""
 
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ def h(text: str) -> bytes:
 
 def test_crc16_check_value_and_table():
     assert crc16(b"123456789") == 0xFEE8
-    # first entries of the table the SDK embeds (protocols.md §1.3: table from poly 0x8005)
+    # first entries of the table the SDK embeds (docs/protocols.md §1.3: table from poly 0x8005)
     assert CRC16_TABLE[:8] == (0x0000, 0x8005, 0x800F, 0x000A, 0x801B, 0x001E, 0x0014, 0x8011)
     assert CRC16_TABLE[255] == 0x0202
 

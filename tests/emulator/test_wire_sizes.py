@@ -1,4 +1,4 @@
-"""Bytes per transaction and wire-limited rates against the table of protocols.md §5."""
+"""Bytes per transaction and wire-limited rates against the formulas of docs/protocols.md §5."""
 
 from __future__ import annotations
 
