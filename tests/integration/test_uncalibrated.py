@@ -95,3 +95,38 @@ def test_drive_refuses_an_uncalibrated_servo_by_name_unless_nominal(tmp_path, ca
         top = round(512 + 1.57 / (2 * np.pi / 1228.8))
         goals = [g.value for g in emu.servo(1).goal_writes]
         assert goals and max(goals) <= top + 1 and not emu.violations
+
+
+def test_a_calibration_session_writes_the_first_calibration_of_an_uncalibrated_hand(tmp_path):
+    from bridge.calibrate_session import CalibrationSession
+    from bridge.drive import bus_for
+
+    text = re.sub(r"^ +calibration: \{[^}]*\}\n", "", load_hand("tendon5").text, flags=re.M)
+    path = tmp_path / "tendon.yaml"
+    path.write_text(text)
+    hand = load_hand(path).with_mock_buses()
+    assert len(hand.uncalibrated) == 5
+    clock = ManualClock()
+    buses = {n: bus_for(hand, n, clock=clock) for n in hand.buses}
+    (bus,) = buses.values()
+    holder = {}
+
+    def read_line() -> str:
+        step = holder.setdefault("k", 0)
+        holder["k"] += 1
+        sampler = holder["session"].sampler
+        if step == 1:  # the thumb (servo 1) through its range
+            for ticks in (1300, 2900, 2100):
+                bus.mock_servos[1].position = ticks
+                sampler.wait_for_sweeps(sampler.sweeps + 2)
+        return "y" if step == 2 else ""
+
+    session = CalibrationSession(hand, buses, read_line=read_line, write=lambda _: None, interval_s=0.002)
+    holder["session"] = session
+    session.steps = session.steps[:2]  # the zero pose, then the thumb
+    result = session.run()
+    assert result.wrote_file
+    again = load_hand(path)
+    assert [s.id for s in again.uncalibrated] == [2, 3, 4, 5]  # the others were not moved
+    cal = again.servo(1).calibration
+    assert (cal.direction, cal.nominal) == (1, False) and cal.min > 1300 and cal.max < 2900
