@@ -778,7 +778,8 @@ class _Validator:
         if model is None:
             return {}
         joint_text = "+".join(joints) if role != "hold" else "hold"
-        who = f"servo {sid} ({label + ': ' if label else ''}{joint_text})"
+        named = f"{label}: " if isinstance(label, str) and label.strip() else ""
+        who = f"servo {sid} ({named}{joint_text})"
         out: dict[str, int] = {}
         for name, (value, vkey) in merged.items():
             if not model.has(name):

@@ -111,7 +111,7 @@ def test_file_level_problems_have_no_field_and_sort_before_line_1():
         "hand.yaml: missing required key 'joints'",
         "hand.yaml: missing required key 'servos'",
         "hand.yaml:1: xx: unknown key; expected one of: name, speed_limit, models, "
-        "buses, joints, unmapped, servos",
+        "setup, buses, joints, unmapped, servos",
     ]
 
 
@@ -212,7 +212,7 @@ def test_joint_limit_and_unmapped_problems_one_line_each():
     assert problems(text) == [
         "hand.yaml:6: joints: must be a mapping, got list",
         "hand.yaml:7: foo: unknown key; expected one of: name, speed_limit, models, "
-        "buses, joints, unmapped, servos",
+        "setup, buses, joints, unmapped, servos",
         "hand.yaml:16: servos.0.joints.index_proximal_x: servo 1 (index_flex: index_proximal_x): joint "
         "index_proximal_x has no limits under 'joints:'",
         "hand.yaml:22: servos.1.joints.index_proximal_y: servo 2 (index_proximal_y): joint "
@@ -221,7 +221,7 @@ def test_joint_limit_and_unmapped_problems_one_line_each():
     assert problems(BASE.replace("servos:", "servos: {}\nxx:")) == [
         "hand.yaml:10: servos: must be a list of servos, got dict",
         "hand.yaml:11: xx: unknown key; expected one of: name, speed_limit, models, "
-        "buses, joints, unmapped, servos",
+        "setup, buses, joints, unmapped, servos",
     ]
 
 
@@ -540,5 +540,5 @@ def test_the_name_path_and_sha256_of_parsed_text():
 def test_a_file_that_is_not_a_mapping_says_what_it_should_be():
     assert problems("- 1\n- 2\n") == [
         "hand.yaml: a hand file is a mapping with keys name, speed_limit, models, "
-        "buses, joints, unmapped, servos"
+        "setup, buses, joints, unmapped, servos"
     ]
