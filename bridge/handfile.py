@@ -785,10 +785,17 @@ class _Validator:
             if not model.has(name):
                 self.problem(vkey, f"{who}: {model.name} has no register {name} (cannot set it to {value})")
                 continue
+            reg = model.reg(name)
             try:
-                encode_value(model.reg(name), value)
+                encode_value(reg, value)
             except ValueError as err:
                 self.problem(vkey, f"{who}: {name} = {value} does not fit the {model.name}'s register: {err}")
+                continue
+            if not reg.allows(value):
+                self.problem(
+                    vkey,
+                    f"{who}: {name} = {value} is not a value the {model.name} takes ({reg.allowed_text()})",
+                )
                 continue
             out[name] = value
         return out

@@ -70,7 +70,7 @@ _MODEL_KEYS = (
     "registers",
     "emulator",
 )
-_REGISTER_KEYS = ("address", "size", "access", "sign", "sign_bit", "default")
+_REGISTER_KEYS = ("address", "size", "access", "sign", "sign_bit", "default", "values", "range", "max_from")
 _FAMILY_EMULATOR_KEYS = (
     "speed_register",
     "speed_unit_rpm",
@@ -308,6 +308,11 @@ class ModelParser:
             )
         if m.get("fast_sync_read") is True and m.get("sync_read") is False:
             self.problem(loc, f"{key}.fast_sync_read", "a model with fast sync read has sync read too")
+        for rname, reg in regs.items():
+            if reg.max_from is not None and reg.max_from not in regs:
+                self.problem(
+                    loc, f"{key}.registers.{rname}.max_from", f"{reg.max_from!r} is not one of its registers"
+                )
         missing = [r for r in REQUIRED_REGISTERS if r not in regs]
         if missing:
             self.problem(loc, f"{key}.registers", f"missing registers the bridge needs: {', '.join(missing)}")
@@ -387,6 +392,18 @@ class ModelParser:
         if not _is_int(default):
             self.problem(loc, f"{key}.default", f"{default!r} is not a whole number")
             ok = False
+        values, rng, max_from = raw.get("values"), raw.get("range"), raw.get("max_from")
+        if values is not None and not (isinstance(values, list) and values and all(map(_is_int, values))):
+            self.problem(loc, f"{key}.values", f"{values!r} must be a list of whole numbers")
+            ok = False
+        if rng is not None and not (
+            isinstance(rng, list) and len(rng) == 2 and all(map(_is_int, rng)) and rng[0] <= rng[1]
+        ):
+            self.problem(loc, f"{key}.range", f"{rng!r} must be [lo, hi] whole numbers with lo <= hi")
+            ok = False
+        if max_from is not None and not isinstance(max_from, str):
+            self.problem(loc, f"{key}.max_from", f"{max_from!r} must be a register name")
+            ok = False
         if not ok:
             return None
         if sign == "twos":
@@ -397,7 +414,16 @@ class ModelParser:
             bit, magnitude = None, False
         area = "eeprom" if address < eeprom_end else "ram"
         return Register(
-            address, size, access=access, area=area, sign_bit=bit, sign_magnitude=magnitude, default=default
+            address,
+            size,
+            access=access,
+            area=area,
+            sign_bit=bit,
+            sign_magnitude=magnitude,
+            default=default,
+            values=tuple(values) if values is not None else None,
+            range=(rng[0], rng[1]) if rng is not None else None,
+            max_from=max_from,
         )
 
     def _unknown(self, raw: Mapping, allowed: Iterable[str], loc: Locations, key: str) -> None:

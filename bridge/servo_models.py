@@ -35,6 +35,21 @@ class Register:
     sign_bit: int | None = None
     sign_magnitude: bool = False
     default: int = 0
+    # what the firmware takes (a write of anything else is refused where ``FirmwareRules`` says so):
+    values: tuple[int, ...] | None = None  # these values only
+    range: tuple[int, int] | None = None  # lo..hi inclusive
+    max_from: str | None = None  # |value| at most this other register's value (Goal Current <= Limit)
+
+    def allows(self, value: int) -> bool:
+        """``value`` is one the item takes by its own table (``max_from`` aside)."""
+        if self.values is not None and value not in self.values:
+            return False
+        return self.range is None or self.range[0] <= value <= self.range[1]
+
+    def allowed_text(self) -> str:
+        if self.values is not None:
+            return ", ".join(map(str, self.values))
+        return f"{self.range[0]}..{self.range[1]}" if self.range else "any"
 
 
 @dataclass(frozen=True)

@@ -93,6 +93,10 @@ class FirmwareRules:
     bulk_read: bool
     memory_size: int
     torque_values: frozenset = frozenset({0, 1})
+    # the firmware refuses a value outside an item's table (``Register.values``/``range``: a Data Range
+    # error; ``max_from``: a Data Limit error), as ROBOTIS documents for Protocol 2.0 ("Data Range
+    # Error: data to be written is out of the range"; /docs/en/dxl/protocol2/#error)
+    value_checks: bool = False
     # how a model's homing_offset register moves its readings: "add" (Dynamixel X: present = encoder
     # + offset), "subtract_wrapped" (Feetech STS: (encoder - offset) mod one turn), or None
     homing_offset: str | None = None
@@ -120,6 +124,7 @@ RULES: MappingProxyType = MappingProxyType(
             # "Present Position(132) = Actual Position + Homing Offset(20)": e-manual X series,
             # e.g. /docs/en/dxl/x/xc330-m288/#homing-offset
             homing_offset="add",
+            value_checks=True,
         ),
         "dynamixel1": FirmwareRules(
             name="dynamixel1",

@@ -399,6 +399,16 @@ class EmulatedServo:
             and data[self._torque_address - address] not in rules.torque_values
         ):
             return WriteResult.RANGE, touched, goal
+        if rules.value_checks:
+            for name in touched:
+                reg = self._regs[name]
+                if reg.values is None and reg.range is None and reg.max_from is None:
+                    continue
+                value = self._peek(name, address, data)
+                if not reg.allows(value):
+                    return WriteResult.RANGE, touched, goal
+                if reg.max_from is not None and abs(value) > self._peek(reg.max_from, address, data):
+                    return WriteResult.LIMIT, touched, goal
         if goal is not None and rules.goal_outside_limits == "refuse" and self._limits_active():
             if "min_position_limit" in touched or "max_position_limit" in touched:
                 lo = self._peek("min_position_limit", address, data)

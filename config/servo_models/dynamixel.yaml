@@ -35,9 +35,13 @@ families:
       firmware_version: {address: 6, size: 1, access: r}
       id: {address: 7, size: 1, default: 1}
       baud_rate: {address: 8, size: 1, default: 1}
-      return_delay_time: {address: 9, size: 1, default: 250}
+      # values / range / max_from: what the firmware takes; anything else is a Data Range (0x04) or
+      # Data Limit (0x06) error (e-manual XL330-M288: Return Delay Time 0~254, Operating Mode 0 current,
+      # 1 velocity, 3 position, 4 extended position, 5 current-based position, 16 PWM; gains 0~16,383;
+      # Goal Current -Current Limit(38) ~ Current Limit(38))
+      return_delay_time: {address: 9, size: 1, default: 250, range: [0, 254]}
       drive_mode: {address: 10, size: 1}
-      operating_mode: {address: 11, size: 1, default: 3}
+      operating_mode: {address: 11, size: 1, default: 3, values: [0, 1, 3, 4, 5, 16]}
       homing_offset: {address: 20, size: 4, sign: twos}
       current_limit: {address: 38, size: 2}
       velocity_limit: {address: 44, size: 4}
@@ -51,10 +55,10 @@ families:
       # 80..84 position D/I/P gains (RAM; XL330/XC330 e-manual control table: P 400, I 0, D 0 at
       # power-on) and 102 Goal Current, the current cap in current-based position mode (5); the
       # LEAP Hand API writes exactly these (leap-hand/LEAP_Hand_API python/main.py: 84, 82, 80, 102)
-      position_d_gain: {address: 80, size: 2}
-      position_i_gain: {address: 82, size: 2}
-      position_p_gain: {address: 84, size: 2, default: 400}
-      goal_current: {address: 102, size: 2, sign: twos}
+      position_d_gain: {address: 80, size: 2, range: [0, 16383]}
+      position_i_gain: {address: 82, size: 2, range: [0, 16383]}
+      position_p_gain: {address: 84, size: 2, default: 400, range: [0, 16383]}
+      goal_current: {address: 102, size: 2, sign: twos, max_from: current_limit}
       profile_acceleration: {address: 108, size: 4}
       profile_velocity: {address: 112, size: 4}
       goal_position: {address: 116, size: 4, sign: twos}
@@ -78,6 +82,8 @@ families:
     sources:
       registers: "https://emanual.robotis.com/docs/en/dxl/x/xl430-w250/#control-table (Present Load 126, 0.1 %, -1000..1000; no Current Limit)"
     registers:
+      # no current sensing: no current modes (e-manual XL430-W250 Operating Mode: 1, 3, 4, 16)
+      operating_mode: {address: 11, size: 1, default: 3, values: [1, 3, 4, 16]}
       current_limit: null
       goal_current: null
       present_current: null

@@ -5,8 +5,6 @@ the register and the value."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import pytest
 from test_faults_drive import DT, DXL5, sweep
 
@@ -16,7 +14,6 @@ from bridge.drive import DriveConfig, DriveFaultError, Driver, bus_for
 from bridge.emulator import EmulatedServoSpec, Emulator
 from bridge.errors import BusError, HandFileError
 from bridge.handfile import load_hand, parse_hand
-from bridge.servo_models import Register, get_model
 from bridge.sources import ReplaySource
 
 LEAP_LIKE = DXL5.replace(
@@ -86,23 +83,34 @@ def test_the_emulated_firmware_refuses_eeprom_writes_while_torque_is_on():
 
 
 def test_a_refused_setup_write_names_the_servo_joint_register_and_value():
+    """Servo 2's Current Limit was lowered to 300 mA: its firmware refuses a Goal Current of 350 (a
+    Data Limit error), and the start stops before torque goes on, naming all four."""
     hand = parse_hand(LEAP_LIKE, "leap-like.yaml")
-    real = get_model("xl330-m288")
-    regs = dict(real.registers)
-    regs["operating_mode"] = dataclasses.replace(regs["operating_mode"], access="r")  # type: Register
-    assert isinstance(regs["operating_mode"], Register)
-    stubborn = dataclasses.replace(real, registers=type(real.registers)(regs))
     specs = [
-        EmulatedServoSpec(s.id, "xl330-m288", model=stubborn if s.id == 2 else None) for s in hand.servos
+        EmulatedServoSpec(s.id, "xl330-m288", registers={"current_limit": 300} if s.id == 2 else {})
+        for s in hand.servos
     ]
     with Emulator(specs, "dynamixel2", clock=ManualClock(5.0)) as emu:
         with pytest.raises(DriveFaultError) as err:
             _drive(hand, emu).run()
         assert not any(s.torque for s in emu.servos)
         assert all(len(s.goal_writes) == 0 for s in emu.servos)  # nothing moved
+        assert emu.servo(2).reg("goal_current") == 0
     message = str(err.value)
-    assert message.startswith("servo 2 (index_intermediate_x): setup operating_mode = 5 refused")
+    assert message.startswith("servo 2 (index_intermediate_x): setup goal_current = 350 refused")
+    assert "data limit" in message.lower()
     assert err.value.servo_id == 2 and err.value.joint == "index_intermediate_x"
+
+
+def test_the_emulated_firmware_refuses_values_outside_an_items_table():
+    with Emulator([EmulatedServoSpec(1, "xc330-m288")], "dynamixel2") as emu:
+        with create_bus("dynamixel2", emu.port, 1_000_000, {1: "xc330-m288"}) as bus:
+            with pytest.raises(BusError, match=r"refused operating_mode=2: .*range"):
+                bus.write_register(1, "operating_mode", 2)  # no mode 2 on X series
+            with pytest.raises(BusError, match=r"refused goal_current=2400: .*limit"):
+                bus.write_register(1, "goal_current", 2400)  # above its Current Limit, 2352 mA
+            bus.write_register(1, "goal_current", -2352)
+            assert emu.servo(1).reg("goal_current") == -2352 and emu.servo(1).reg("operating_mode") == 3
 
 
 def test_feetech_setup_unlocks_the_eeprom_and_locks_it_again():
@@ -136,6 +144,11 @@ def test_feetech_setup_unlocks_the_eeprom_and_locks_it_again():
             "servo 1 (index_mcp: index_proximal_x): operating_mode = 300 does not fit",
         ),
         ("{operating_mode: fast}", "setup.operating_mode", "must be an integer"),
+        (
+            "{operating_mode: 0}",
+            "setup.operating_mode",
+            "operating_mode = 0 is not a value the xl430-w250 takes (1, 3, 4, 16)",
+        ),
     ],
 )
 def test_bad_setup_values_are_named_with_their_line(setup, field, fragment):
