@@ -95,17 +95,26 @@ def scan_bauds(
     *,
     progress: Callable[[int, int], None] | None = None,
 ) -> list[Found]:
-    """Ping ``ids`` (default: every ID of the protocol) at each baud; every servo that answers."""
+    """Ping ``ids`` at each baud (default: every ID, with one broadcast PING where the protocol has it);
+    every servo that answers."""
     from .buses.registry import create_bus
 
     bauds = list(bauds)
     found: list[Found] = []
+    from .servo_models import model_by_number
+
     for k, baud in enumerate(bauds, 1):
         bus = create_bus(protocol, port, baud, {})
-        tried = list(ids) if ids is not None else list(bus.id_range)
         with bus:
-            for sid, number, name in bus.scan(tried):
-                found.append(Found(baud, sid, number, name))
+            every = bus.broadcast_ping() if ids is None else None  # one wait for all IDs, where it can
+            if every is not None:
+                for sid, number in every.items():
+                    model = model_by_number(protocol, number)
+                    found.append(Found(baud, sid, number, model.name if model else None))
+            else:
+                tried = list(ids) if ids is not None else list(bus.id_range)
+                for sid, number, name in bus.scan(tried):
+                    found.append(Found(baud, sid, number, name))
         if progress is not None:
             progress(k, len(bauds))
     return found

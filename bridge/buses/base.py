@@ -169,6 +169,7 @@ class Bus(ABC):
     id_range: ClassVar[range] = range(0, 253)  # the servo IDs a scan tries by default
     has_sync_read: ClassVar[bool] = True  # the protocol has SYNC_READ (per-model support is data too)
     has_fast_sync_read: ClassVar[bool] = False  # the backend speaks FAST_SYNC_READ (Dynamixel 2.0)
+    has_broadcast_ping: ClassVar[bool] = False  # the backend can PING the broadcast ID (Dynamixel 2.0)
 
     def __init__(
         self,
@@ -302,6 +303,24 @@ class Bus(ABC):
                 if number is not None:
                     return int(number)
             return None
+
+    def broadcast_ping(self) -> dict[int, int] | None:
+        """{servo ID: model number} of every servo that answers one PING to the broadcast ID (each
+        replies in turn, in ID order), or None where the backend has no broadcast ping. Much faster
+        than pinging every ID: one wait instead of one timeout per absent ID."""
+        self._require_open()
+        if not self.has_broadcast_ping:
+            return None
+        with self._lock:
+            self.stats.packets_sent += 1
+            found = self._call(self._broadcast_ping)
+            self._status_seen.clear()
+            self._failure_seen.clear()
+            return dict(sorted(found.items()))
+
+    def _broadcast_ping(self) -> dict[int, int]:
+        """Backends with ``has_broadcast_ping``: {id: model number} of the servos that answered."""
+        raise NotImplementedError(f"{type(self).__name__} has no broadcast ping")
 
     def scan(
         self, ids: Iterable[int] | None = None, *, retries: int = 0

@@ -80,7 +80,15 @@ class Dynamixel2Bus(DynamixelBus):
     id_range = range(0, 253)  # 0..252 (0xFC); 0xFD is never used, 0xFE is broadcast
     has_sync_read = True
     has_fast_sync_read = True
+    has_broadcast_ping = True
     _ID_AT, _ERROR_AT, _DATA_AT = 4, 8, 9
+
+    def _broadcast_ping(self) -> dict[int, int]:
+        # the SDK's broadcastPing: PING to 0xFE, then every status until its timeout (about
+        # 3 ms x 253 IDs + the bytes' time): {id: [model number, firmware]}
+        found, _result = self._ph.broadcastPing(self._port)
+        return {int(sid): int(v[0]) for sid, v in found.items()}
+
     _SYNC_READ_ARGS = (False,)  # fast_option off: a plain SYNC_READ, as GroupSyncRead.txPacket sends
 
     def _new_packet_handler(self):

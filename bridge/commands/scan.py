@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
 
     from bridge.buses.registry import create_bus
     from bridge.handfile import BAUD_RATES
-    from bridge.ports import Found
+    from bridge.ports import Found, scan_bauds
     from bridge.progress import Progress
     from sim.infra.errors import ConfigError
 
@@ -79,6 +79,10 @@ def run(args: argparse.Namespace) -> int:
     found: list[Found] = []
     total = len(bauds) * len(ids)
     for k, baud in enumerate(bauds):
+        if args.ids is None and bus.has_broadcast_ping:  # every ID: one broadcast PING per baud
+            found.extend(scan_bauds(args.protocol, args.port, [baud], None))
+            progress.update((k + 1) * len(ids), total, f"broadcast ping at {baud}", 0.8 / max(1, len(ids)))
+            continue
         with create_bus(args.protocol, args.port, baud, {}) as bus:
             for j, sid in enumerate(ids, 1):
                 found.extend(Found(baud, i, n, m) for i, n, m in bus.scan([sid]))

@@ -164,3 +164,24 @@ def test_the_dynamixel_homing_offset_moves_the_reading_as_the_firmware_does():
             assert bus.read_positions()[1].value == 4300
             bus.write_register(1, "homing_offset", -200)
             assert bus.read_positions()[1].value == 3800
+
+
+def test_every_id_is_found_with_one_broadcast_ping_per_baud():
+    from bridge.ports import scan_bauds
+
+    specs = [EmulatedServoSpec(i, "xl330-m288") for i in (3, 17, 200)]
+    with Emulator(specs, "dynamixel2") as emu:
+        before = emu.counters["packets"]
+        found = scan_bauds("dynamixel2", emu.port, [1_000_000], None)
+        assert [(f.id, f.model) for f in found] == [
+            (3, "xl330-m288"),
+            (17, "xl330-m288"),
+            (200, "xl330-m288"),
+        ]
+        assert emu.counters["packets"] - before == 1  # one PING to 0xFE, not 253
+        # and setup-servo finds a lone servo the same way, whatever its ID
+        emu.kill(3)
+        emu.kill(17)
+        assert main(["setup-servo", "--port", emu.port, "--protocol", "dynamixel2", "--id", "4",
+                     "--search-baud", "1000000"]) == 0  # fmt: skip
+        assert 4 in emu.ids and 200 not in emu.ids
