@@ -93,7 +93,7 @@ class DriveResult:
     warnings: list[str] = field(default_factory=list)
     torque_off_failures: list[str] = field(default_factory=list)
     cycle_ms: list[float] = field(default_factory=list)
-    setup_writes: list[str] = field(default_factory=list)  # registers the setup changed
+    setup_writes: list[str] = field(default_factory=list)  # what the setup changed, servos grouped
 
     @property
     def median_cycle_ms(self) -> float:
@@ -317,7 +317,7 @@ class Driver:
 
     def _setup(self) -> None:
         """The hand file's setup registers, torque off, verified (``bridge.servo_setup``)."""
-        from .servo_setup import SetupError, apply_setup
+        from .servo_setup import SetupError, apply_setup, summarize
 
         for name, bus in self.buses.items():
             try:
@@ -325,7 +325,7 @@ class Driver:
             except SetupError as err:
                 sid = err.servo_id
                 raise DriveFaultError(str(err), servo_id=sid, joint=self.joints_of(sid)) from err
-            self.result.setup_writes.extend(str(w) for w in done.written)
+            self.result.setup_writes.extend(summarize(done.written))
 
     def _present_pose(self) -> dict[int, int]:
         positions, _ = self._read(with_loads=False)

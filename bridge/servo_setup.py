@@ -139,6 +139,30 @@ def apply_setup(bus: Bus, servos: Sequence[ServoSpec]) -> SetupResult:
     return result
 
 
+def summarize(writes: Sequence[SetupWrite]) -> list[str]:
+    """One line per change, servos grouped: ``operating_mode 3 -> 5: servos 0-15``."""
+    groups: dict[tuple[str, int, int], list[int]] = {}
+    for w in writes:
+        groups.setdefault((w.register, w.old, w.new), []).append(w.servo_id)
+    out = []
+    for (register, old, new), ids in groups.items():
+        noun = "servo" if len(ids) == 1 else "servos"
+        out.append(f"{register} {old} -> {new}: {noun} {_ranges(sorted(ids))}")
+    return out
+
+
+def _ranges(ids: list[int]) -> str:
+    """[0, 1, 2, 4] -> ``0-2, 4``."""
+    parts, start = [], None
+    for k, sid in enumerate(ids):
+        if start is None:
+            start = sid
+        if k + 1 == len(ids) or ids[k + 1] != sid + 1:
+            parts.append(str(start) if start == sid else f"{start}-{sid}")
+            start = None
+    return ", ".join(parts)
+
+
 def _read_all(
     bus: Bus, servos: Sequence[ServoSpec], when: str, only: set[tuple[int, str]] | None = None
 ) -> dict[tuple[int, str], int]:

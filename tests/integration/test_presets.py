@@ -71,7 +71,15 @@ def test_a_preset_drives_and_turns_off_on_the_emulator(name, tmp_path, capsys):
                 assert s.reg("operating_mode") == 5 and s.reg("goal_current") == 350
                 assert s.reg("position_p_gain") == (450 if s.id in (0, 4, 8) else 600)
                 assert s.reg("return_delay_time") == 0
-            assert len(summary["setup_writes"]) == 16 * 5  # position_i_gain was 0 already
+            assert summary["setup_writes"] == [  # position_i_gain was 0 already
+                "operating_mode 3 -> 5: servos 0-15",
+                "goal_current 0 -> 350: servos 0-15",
+                "position_p_gain 400 -> 450: servos 0, 4, 8",
+                "position_p_gain 400 -> 600: servos 1-3, 5-7, 9-15",
+                "position_d_gain 0 -> 150: servos 0, 4, 8",
+                "position_d_gain 0 -> 200: servos 1-3, 5-7, 9-15",
+                "return_delay_time 250 -> 0: servos 0-15",
+            ]
             # the follower moved with the joint it follows
             tip = [int(g) for g in rows.column("goal.15")]
             middle = [int(g) for g in rows.column("goal.14")]

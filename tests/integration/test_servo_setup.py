@@ -52,9 +52,14 @@ def test_setup_is_written_with_torque_off_verified_and_not_rewritten_when_equal(
             # the EEPROM item went in while torque was off (the firmware refuses it otherwise)
             (mode_write,) = _writes_at(s, 11)
             assert mode_write.result.value == "ok"
-        assert "servo 1: operating_mode 3 -> 5" in first.setup_writes
-        assert "servo 3: return_delay_time 250 -> 0" in first.setup_writes
-        assert len(first.setup_writes) == 5 * 5
+        assert first.setup_writes == [
+            "operating_mode 3 -> 5: servos 1-5",
+            "goal_current 0 -> 350: servos 1-5",
+            "position_p_gain 400 -> 450: servo 1",
+            "position_p_gain 400 -> 600: servos 2-5",
+            "position_d_gain 0 -> 200: servos 1-5",
+            "return_delay_time 250 -> 0: servos 1-5",
+        ]
         # a second start finds every value equal: nothing is written again (EEPROM wears)
         second = _drive(hand, emu).run()
         assert second.setup_writes == [] and second.stopped_by == "end"
@@ -125,7 +130,7 @@ def test_feetech_setup_unlocks_the_eeprom_and_locks_it_again():
             seq = [(w.address, w.data) for w in s.writes if w.address in (21, 55, 7)]
             # lock 0, P coefficient 16, lock 1; return delay already 0 on STS: not rewritten
             assert seq == [(55, b"\x00"), (21, b"\x10"), (55, b"\x01")]
-        assert len(result.setup_writes) == 5 and "servo 1: p_coefficient 32 -> 16" in result.setup_writes
+        assert result.setup_writes == ["p_coefficient 32 -> 16: servos 1-5"]
 
 
 @pytest.mark.parametrize(
