@@ -73,7 +73,8 @@ class LiveView:
             while not self._stop.is_set():
                 self.draw(lines())
                 self._stop.wait(self.interval_s)
-            self.draw(lines(), final=True)
+            if not self.tty:  # on a terminal the Enter that ended the step moved the cursor: leave it
+                self.draw(lines(), final=True)
 
         self._thread = threading.Thread(target=run, name="calibration live view", daemon=True)
         self._thread.start()
