@@ -149,7 +149,7 @@ class Driver:
 
     # ------------------------------------------------------------------ naming
     def joints_of(self, servo_id: int) -> str:
-        return self.hand.servo(servo_id).joint_text
+        return "+".join(self.hand.servo(servo_id).joints) or "(hold)"  # a hold servo drives no joint
 
     def _fault(self, message: str, servo_id: int | None) -> DriveFaultError:
         joint = self.joints_of(servo_id) if servo_id is not None else None

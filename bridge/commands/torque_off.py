@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
             failures.extend(bus.torque_off_all())
     for err in failures:
         sid = getattr(err, "servo_id", None)
-        joint = hand.servo(sid).joint_text if sid in hand.ids else "?"
+        joint = ("+".join(hand.servo(sid).joints) or "(hold)") if sid in hand.ids else "?"
         print(f"graspbridge: error: {err} [joint {joint}]", file=sys.stderr)
     n = len(hand.servos) - len(failures)
     print(f"torque off on {n}/{len(hand.servos)} servos")
