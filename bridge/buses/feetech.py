@@ -27,6 +27,7 @@ import scservo_sdk
 from scservo_sdk.protocol_packet_handler import protocol_packet_handler as _framing_only_handler
 
 from bridge.buses.sdkbus import SerialSdkBus
+from bridge.buses.serialport import collect_replies
 
 __all__ = ["FeetechBus", "FeetechSCSBus", "FeetechSTSBus"]
 
@@ -39,6 +40,7 @@ class FeetechBus(SerialSdkBus):
 
     id_range = range(0, 254)  # 0..253; 0xFE is broadcast
     has_sync_read = True
+    has_broadcast_ping = True
     model_number_address: ClassVar[int] = 3  # both series: 2 bytes at address 3
     _ID_AT, _ERROR_AT, _DATA_AT = 2, 4, 5
 
@@ -69,6 +71,36 @@ class FeetechBus(SerialSdkBus):
             return None
         self._record_status(servo_id, error)
         return int.from_bytes(bytes(data), self.byte_order)  # the series' order, whatever the model
+
+    def _broadcast_ping(self) -> dict[int, int]:
+        # A PING to 0xFE: every servo answers with its 6-byte status, in turn (as LeRobot's Feetech
+        # broadcast ping expects). Those statuses carry no model number: each servo found is then
+        # pinged on its own (PING + READ of the model number).
+        sdk = scservo_sdk
+        result = self._ph.txPacket(self._port, [0, 0, 0xFE, 2, _PING, 0])
+        if result != sdk.COMM_SUCCESS:
+            self._port.is_using = False
+            return {}
+        self._port.setPacketTimeout(6 * len(self.id_range))  # room for every servo's status
+        got, _ = collect_replies(
+            self._rx,
+            list(self.id_range),
+            success=sdk.COMM_SUCCESS,
+            timeout=sdk.COMM_RX_TIMEOUT,
+            id_at=self._ID_AT,
+            error_at=self._ERROR_AT,
+            data_at=self._DATA_AT,
+            size=0,
+            data_length=self._data_length,
+        )
+        self._port.is_using = False
+        found = {}
+        for sid in sorted(got):
+            self.stats.packets_sent += 1
+            number = self._ping(sid)
+            if number is not None:
+                found[sid] = number
+        return found
 
 
 class FeetechSTSBus(FeetechBus):

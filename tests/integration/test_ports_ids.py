@@ -185,3 +185,13 @@ def test_every_id_is_found_with_one_broadcast_ping_per_baud():
         assert main(["setup-servo", "--port", emu.port, "--protocol", "dynamixel2", "--id", "4",
                      "--search-baud", "1000000"]) == 0  # fmt: skip
         assert 4 in emu.ids and 200 not in emu.ids
+
+
+def test_feetech_finds_every_id_with_one_broadcast_ping_then_asks_each_its_model():
+    from bridge.ports import scan_bauds
+
+    specs = [EmulatedServoSpec(i, "scs0009") for i in (2, 11, 18)]
+    with Emulator(specs, "feetech-scs") as emu:
+        found = scan_bauds("feetech-scs", emu.port, [1_000_000], None)
+        assert [(f.id, f.model) for f in found] == [(2, "scs0009"), (11, "scs0009"), (18, "scs0009")]
+        assert sum(s.counters["pings"] for s in emu.servos) == 6  # the broadcast, then one each
