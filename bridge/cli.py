@@ -3,7 +3,7 @@
 ``main(argv=None) -> int`` so tests can call it. Expected failures print one line
 ``graspbridge: error: ...`` (no traceback); bugs keep their traceback. Exit codes:
 
-- 0: done; 1: nothing found (``scan``);
+- 0: done; 1: nothing found (``scan``, ``ports``, ``setup-servo``);
 - 2: bad input — a file, an option, a log, a port that is missing or busy, a target refused as unsafe,
   an output path that cannot be used (all checked before anything moves);
 - 3: a run failed part-way — a servo stopped answering or reported a fault (the message names the
