@@ -488,12 +488,19 @@ class EmulatedServo:
         return float(ticks % self._turn) if self._offset_wraps else float(ticks)
 
     def reboot(self, now: float) -> None:
-        """REBOOT: faults cleared, torque off, RAM back to power-on values, holding where it is."""
+        """REBOOT: faults cleared, torque off, RAM back to power-on values, holding where it is. The
+        EEPROM area keeps what was written to it (non-volatile: ID, baud, operating mode, limits,
+        homing offset ...), as on the real servo."""
         self._advance(now)
         offset = self._offset()
-        pos = self._wrap(self._pos + offset) if offset else self._pos  # the shaft stays put
+        encoder = self._wrap(self._pos + offset) if offset else self._pos  # the shaft stays put
+        kept = {n: self._get(n) for n, r in self._regs.items() if r.area == "eeprom" and r.access == "rw"}
         self._fault_bits = 0
         self._power_on()
+        for name, value in kept.items():
+            self._set(name, value)
+        offset = self._offset()
+        pos = self._wrap(encoder - offset) if offset else encoder
         self._pos = pos
         self._set_clamped("goal_position", pos)
         self._refresh(0.0, pos)

@@ -164,3 +164,22 @@ def test_bad_setup_values_are_named_with_their_line(setup, field, fragment):
     assert any(
         line.startswith("hand.yaml:3: ") and f" {field}: " in line and fragment in line for line in lines
     ), lines
+
+
+def test_a_reboot_keeps_the_eeprom_setup_and_resets_the_ram():
+    import time
+
+    with Emulator([EmulatedServoSpec(1, "xc330-m288", initial_position=1500)], "dynamixel2") as emu:
+        with create_bus("dynamixel2", emu.port, 1_000_000, {1: "xc330-m288"}) as bus:
+            bus.write_register(1, "operating_mode", 5)  # EEPROM
+            bus.write_register(1, "homing_offset", 100)  # EEPROM
+            bus.write_register(1, "goal_current", 300)  # RAM
+            assert bus.read_positions()[1].value == 1600
+        servo = emu.servo(1)
+        servo.reboot(time.monotonic())
+        assert (servo.reg("operating_mode"), servo.reg("homing_offset"), servo.reg("goal_current")) == (
+            5,
+            100,
+            0,
+        )
+        assert servo.reg("present_position") == 1600  # the shaft did not move, the offset still applies
