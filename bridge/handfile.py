@@ -13,6 +13,9 @@ Top-level keys (units: rad, rad/s, ticks)::
     speed_limit: 3.0             # optional; rad/s at the servo shaft, every servo (default 2.0)
     models:                      # optional; name -> a model the shipped data lacks, or replaces
       acme-x1: {like: xl330-m288, model_number: 4321, sources: {model_number: its datasheet}}
+    setup:                       # optional; registers written at start (torque off), every servo
+      operating_mode: 5          # e.g. current-based position; a servo's own setup: goes over it
+      return_delay_time: 0
     buses:                       # at least one; name -> bus
       main: {protocol: dynamixel2, port: /dev/ttyUSB0, baud: 1000000}
     joints:                      # limits [lo, hi] (rad) of every joint a servo drives
@@ -25,9 +28,12 @@ Top-level keys (units: rad, rad/s, ticks)::
         name: index_mcp          # optional label used in messages
         joints: {index_proximal_x: 1.0}   # this servo's row of the linear map: joint -> ratio
         offset: 0.0              # optional (default 0); rad, servo angle when all its joints are 0
-        calibration: {zero: 2048, direction: 1, min: 1500, max: 3500}
+        calibration: {zero: 2048, direction: 1, min: 1500, max: 3500}   # optional until calibrated
         load_threshold: 300      # optional; model's load units (below); "closed on contact" above it
         speed_limit: 2.0         # optional; overrides the top-level speed_limit for this servo
+      - id: 2                    # an extra servo: instead of joints:, one of
+        follow: {index_proximal_x: 0.5}   # copy joints other servos drive (own ratios, no coupling rule)
+        hold: 0.3                # or keep this servo angle (rad; + offset) whatever the joints do
     health:                      # optional; servo temperature and input voltage (bridge.health)
       every: 50                  # cycles between two health reads (default 50)
       max_temperature: 60        # °C (default 60); min_voltage / max_voltage: V (default: none)
@@ -56,7 +62,10 @@ Top-level keys (units: rad, rad/s, ticks)::
     ``joints``: ``{joint: ratio}``, non-zero finite ratios over joint names of ``sim.names.JOINTS``.
     ``calibration``: ``zero`` (ticks at servo angle 0), ``direction`` (1 or -1), ``min`` and ``max``
     (ticks, the servo's allowed range, ``min <= max``). All three tick values lie in the model's
-    tick range (0..4095 for XL330/XM430/STS3215, 0..1023 for AX-12A/SCS0009).
+    tick range (0..4095 for XL330/XM430/STS3215, 0..1023 for AX-12A/SCS0009). It may be left out
+    before the first ``graspbridge calibrate``: the servo then has the model's nominal values (zero
+    at the middle tick, direction 1, the whole tick range; ``nominal_calibration``), which
+    ``dry-run`` uses and says so, and which ``drive`` refuses unless ``--nominal`` is given.
     ``load_threshold``: in the raw units of the model's load register — XL330 present current in mA,
     XM430 in 2.69 mA steps, AX-12A/STS3215/SCS0009 present load in 0.1 % of the maximum torque.
 
@@ -84,6 +93,21 @@ Sharing a joint (the coupling rule)
     of servos): then every servo pose is reachable and no two servos fight over one degree of freedom.
     A differential pair (2 servos over the same 2 joints, rows [1, 1] and [-1, 1]) passes; two servos
     both driving ``index_proximal_x`` alone (rows [1] and [1]) do not.
+
+Servo setup (``setup:``, top level and per servo)
+    Register name -> integer value, among ``bridge.servo_setup.SETUP_REGISTERS`` (operating mode,
+    current / torque limits, goal current, position gains, Feetech P/I/D coefficients, return delay
+    time), in the register's raw units. Each must be a register of the servo's model and fit it. At
+    the start of a drive the values are written with torque off and read back
+    (``bridge.servo_setup``); equal values are not rewritten; ``--no-setup`` skips it.
+
+Extra servos (``follow``, ``hold``)
+    A servo has exactly one of ``joints``, ``follow`` and ``hold``. A ``follow`` row names joints that
+    some servo's ``joints:`` row drives (LEAP's fourth thumb motor following
+    ``thumb_intermediate_x``); it is left out of the coupling rule and of the inverse map (joint
+    angles are read from the servos that drive). A ``hold`` servo keeps the servo angle ``hold +
+    offset``. Both are clamped to their joints' limits and their tick range, speed-limited, torqued,
+    logged and turned off like every other servo.
 
 Speed limit
     ``speed_limit`` is in rad/s of the *servo shaft* (not of a joint), so it bounds what reaches each
@@ -113,13 +137,14 @@ from .errors import HandFileError
 from .health import MAX_EVERY as MAX_HEALTH_EVERY
 from .health import HealthLimits
 from .model_data import ModelParser
-from .servo_models import FAMILIES, MODELS, PROTOCOLS, ServoModel
+from .servo_models import FAMILIES, MODELS, PROTOCOLS, ServoModel, encode_value
+from .servo_setup import SETUP_REGISTERS
 
 # Valid servo IDs per protocol (inclusive). Dynamixel 2.0 reserves 0xFD..0xFF; P1 and Feetech 0xFE.
 ID_RANGES: Mapping[str, tuple[int, int]] = MappingProxyType(
     {"dynamixel1": (0, 253), "dynamixel2": (0, 252), "feetech-sts": (0, 253), "feetech-scs": (0, 253)}
 )
-# Baud rates each SDK's PortHandler accepts (dynamixel_sdk 4.1, scservo_sdk 1.0; see protocols.md §4).
+# Baud rates each SDK's PortHandler accepts (dynamixel_sdk 4.1, scservo_sdk 1.0; see docs/protocols.md §4).
 _DXL_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600, 1000000, 1152000)
 _DXL_BAUDS += (2000000, 2500000, 3000000, 3500000, 4000000)
 _SCS_BAUDS = (4800, 9600, 14400, 19200, 38400, 57600, 115200, 128000, 250000, 500000, 1000000)
@@ -134,7 +159,7 @@ JOINT_GROUPS: Mapping[str, tuple[str, ...]] = MappingProxyType(
     {"palm": PALM_JOINTS, **{f: finger_joints(f) for f in FINGERS}}
 )
 
-_TOP_KEYS = ("name", "speed_limit", "models", "buses", "joints", "unmapped", "servos", "health")
+_TOP_KEYS = ("name", "speed_limit", "models", "setup", "buses", "joints", "unmapped", "servos", "health")
 _BUS_KEYS = ("protocol", "port", "baud", "sync_read")
 _SERVO_KEYS = (
     "id",
@@ -142,10 +167,13 @@ _SERVO_KEYS = (
     "bus",
     "name",
     "joints",
+    "follow",
+    "hold",
     "offset",
     "calibration",
     "load_threshold",
     "speed_limit",
+    "setup",
 )
 _CAL_KEYS = ("zero", "direction", "min", "max")
 
@@ -169,11 +197,32 @@ class Calibration:
     direction: int  # 1 or -1
     min: int
     max: int
+    # True when the hand file has no calibration for the servo: the model's nominal values
+    # (``nominal_calibration``), which ``drive`` refuses without ``--nominal``
+    nominal: bool = False
+
+
+def nominal_calibration(model: ServoModel) -> Calibration:
+    """What a servo with no ``calibration:`` uses: zero at the model's middle tick, direction 1, and
+    the model's whole tick range (the joint limits still clamp every goal)."""
+    lo, hi = model.tick_range
+    return Calibration(model.center_tick, 1, lo, hi, nominal=True)
+
+
+# What a servo's row of the map is (``ServoSpec.role``): ``joints`` (a row of the linear map, under the
+# coupling rule), ``follow`` (a row outside it: the servo copies joints other servos drive) or ``hold``
+# (no row: a fixed servo angle).
+ROLES = ("joints", "follow", "hold")
 
 
 @dataclass(frozen=True)
 class ServoSpec:
-    """One servo: its ID, model, bus, its row of the joint map (joint -> ratio), offset and calibration."""
+    """One servo: its ID, model, bus, its row of the joint map (joint -> ratio), offset and calibration.
+
+    ``role`` (``ROLES``): ``joints`` for a servo of the map; ``follow`` for one whose row copies joints
+    that other servos drive (left out of the coupling rule and of ``JointMap.to_joints``); ``hold``
+    for one that keeps the servo angle ``hold`` + ``offset`` (rad) whatever the joints do (``joints``
+    is then empty)."""
 
     id: int
     model: ServoModel
@@ -184,15 +233,35 @@ class ServoSpec:
     calibration: Calibration
     load_threshold: float | None  # in the model's load units, or None
     speed_limit: float  # rad/s at the shaft (the servo's own, else the hand's)
+    role: str = "joints"
+    hold: float = 0.0  # rad of servo angle, for role "hold" (added to ``offset``)
+    # register name -> value written at start with torque off, verified (``bridge.servo_setup``):
+    # the file's top-level ``setup:`` with this servo's own ``setup:`` over it
+    setup: Mapping[str, int] = field(default_factory=lambda: MappingProxyType({}))
+
+    @property
+    def drives(self) -> bool:
+        """Its row is part of the map's inverse (role ``joints``)."""
+        return self.role == "joints"
+
+    @property
+    def joint_text(self) -> str:
+        """Its joints joined by ``+``; ``follows j`` for a follower; ``holds 0.3 rad`` for a hold."""
+        joints = "+".join(self.joints)
+        if self.role == "follow":
+            return f"follows {joints}"
+        if self.role == "hold":
+            return f"holds {self.hold + self.offset:.4g} rad"
+        return joints
 
     @property
     def label(self) -> str:
         """``name`` if given, else its joints joined by ``+`` (for messages)."""
-        return self.name or "+".join(self.joints)
+        return self.name or self.joint_text
 
     def describe(self) -> str:
         """``servo 3 (index_proximal_x)`` — how messages name this servo."""
-        joints = "+".join(self.joints)
+        joints = self.joint_text
         if self.name and self.name != joints:
             return f"servo {self.id} ({self.name}: {joints})"
         return f"servo {self.id} ({joints})"
@@ -238,13 +307,23 @@ class Hand:
         except KeyError:
             raise KeyError(f"hand {self.name} has no servo {servo_id}") from None
 
+    @property
+    def uncalibrated(self) -> tuple[ServoSpec, ...]:
+        """The servos the file gives no calibration: they run on their model's nominal values."""
+        return tuple(s for s in self.servos if s.calibration.nominal)
+
     def servos_on(self, bus: str) -> tuple[ServoSpec, ...]:
         """The servos on one bus, in file order."""
         return tuple(s for s in self.servos if s.bus == bus)
 
     def servos_of_joint(self, joint: str) -> tuple[ServoSpec, ...]:
-        """The servos whose row includes ``joint`` (empty for an unmapped joint)."""
+        """The servos whose row includes ``joint`` (empty for an unmapped joint), followers too."""
         return tuple(s for s in self.servos if joint in s.joints)
+
+    @property
+    def extra_servos(self) -> tuple[ServoSpec, ...]:
+        """The servos outside the map's inverse: followers and holds (file order)."""
+        return tuple(s for s in self.servos if not s.drives)
 
     def with_mock_buses(self) -> Hand:
         """The same hand with every bus's protocol replaced by ``mock`` (ports and bauds kept): dry-runs."""
@@ -404,6 +483,7 @@ class _Validator:
 
         health = self.health(data.get("health"))
         self.known_models = self.models(data.get("models"))
+        self.hand_setup = self.setup_map(data.get("setup"), "setup")
         buses = self.buses(data.get("buses"))
         limits = self.joint_limits(data.get("joints"))
         unmapped = self.unmapped(data.get("unmapped", []))
@@ -611,9 +691,18 @@ class _Validator:
 
     def servo(self, raw: dict, key: str, buses: dict[str, BusSpec], speed: float) -> ServoSpec | None:
         self.unknown_keys(raw, _SERVO_KEYS, f"{key}.")
-        missing = [k for k in ("id", "model", "bus", "joints", "calibration") if k not in raw]
+        missing = [k for k in ("id", "model", "bus") if k not in raw]
         for k in missing:
             self.problem(key, f"missing required key {k!r}")
+        rows = [k for k in ROLES if k in raw]
+        if not rows:
+            self.problem(key, "missing required key 'joints'")  # or follow / hold, for an extra servo
+            missing.append("joints")
+        elif len(rows) > 1:
+            self.problem(
+                f"{key}.{rows[1]}", f"a servo has one of {', '.join(ROLES)}; this one has {rows[0]} too"
+            )
+            missing.append(rows[1])
         n_before = len(self.problems)
 
         model: ServoModel | None = None
@@ -648,23 +737,35 @@ class _Validator:
         label = raw.get("name")
         if label is not None and (not isinstance(label, str) or not label.strip()):
             self.problem(f"{key}.name", f"must be a non-empty string, got {label!r}")
-        joints = self.row(raw.get("joints"), f"{key}.joints") if "joints" in raw else {}
+        role = rows[0] if len(rows) == 1 else "joints"
+        hold = 0.0
+        joints: dict[str, float] = {}
+        if role == "hold":
+            hold_value = self.number(raw["hold"], f"{key}.hold")
+            if hold_value is not None and not -math.pi <= hold_value <= math.pi:
+                self.problem(f"{key}.hold", f"{hold_value} rad of servo angle is outside [-π, π]")
+            elif hold_value is not None:
+                hold = hold_value
+        elif role in raw:
+            joints = self.row(raw.get(role), f"{key}.{role}")
         offset = self.number(raw.get("offset", 0.0), f"{key}.offset")
-        cal = (
-            self.calibration(raw.get("calibration"), f"{key}.calibration", model)
-            if "calibration" in raw
-            else None
-        )
+        if "calibration" in raw:
+            cal = self.calibration(raw.get("calibration"), f"{key}.calibration", model)
+        else:  # not calibrated yet: the model's nominal values (``drive`` refuses them without --nominal)
+            cal = nominal_calibration(model) if model is not None else None
         threshold = None
         if raw.get("load_threshold") is not None:
             threshold = self.number(raw["load_threshold"], f"{key}.load_threshold", positive=True)
         own_speed = None
         if "speed_limit" in raw:
             own_speed = self.number(raw["speed_limit"], f"{key}.speed_limit", positive=True)
+        setup = self.servo_setup(raw, key, model, sid, label, joints, role)
 
         if missing or len(self.problems) != n_before:
             return None
-        if model is None or bus is None or cal is None or sid is None or offset is None or not joints:
+        if model is None or bus is None or cal is None or sid is None or offset is None:
+            return None
+        if not joints and role != "hold":
             return None
         return ServoSpec(
             id=sid,
@@ -676,7 +777,61 @@ class _Validator:
             calibration=cal,
             load_threshold=threshold,
             speed_limit=own_speed if own_speed is not None else speed,
+            role=role,
+            hold=hold,
+            setup=MappingProxyType(setup),
         )
+
+    def setup_map(self, value: Any, key: str) -> dict[str, tuple[int, str]]:
+        """A ``setup:`` mapping: register name -> (integer value, its dotted key)."""
+        out: dict[str, tuple[int, str]] = {}
+        if value is None:
+            return out
+        raw = self.mapping(value, key)
+        if raw is None:
+            return out
+        for name, v in raw.items():
+            vkey = f"{key}.{name}"
+            if name not in SETUP_REGISTERS:
+                self.problem(vkey, f"not a setup register; setup takes: {', '.join(SETUP_REGISTERS)}")
+                continue
+            n = self.integer(v, vkey)
+            if n is not None:
+                out[str(name)] = (n, vkey)
+        return out
+
+    def servo_setup(
+        self, raw: dict, key: str, model: ServoModel | None, sid: Any, label: Any, joints: dict, role: str
+    ) -> dict[str, int]:
+        """The servo's setup: the file's ``setup:`` with its own over it, each register one its model
+        has and each value one the register holds. A problem names the servo ID, its joints, the
+        register and the value."""
+        merged = dict(self.hand_setup)
+        merged.update(self.setup_map(raw.get("setup"), f"{key}.setup"))
+        if model is None:
+            return {}
+        joint_text = "+".join(joints) if role != "hold" else "hold"
+        named = f"{label}: " if isinstance(label, str) and label.strip() else ""
+        who = f"servo {sid} ({named}{joint_text})"
+        out: dict[str, int] = {}
+        for name, (value, vkey) in merged.items():
+            if not model.has(name):
+                self.problem(vkey, f"{who}: {model.name} has no register {name} (cannot set it to {value})")
+                continue
+            reg = model.reg(name)
+            try:
+                encode_value(reg, value)
+            except ValueError as err:
+                self.problem(vkey, f"{who}: {name} = {value} does not fit the {model.name}'s register: {err}")
+                continue
+            if not reg.allows(value):
+                self.problem(
+                    vkey,
+                    f"{who}: {name} = {value} is not a value the {model.name} takes ({reg.allowed_text()})",
+                )
+                continue
+            out[name] = value
+        return out
 
     def row(self, value: Any, key: str) -> dict[str, float]:
         raw = self.mapping(value, key)
@@ -738,11 +893,21 @@ class _Validator:
     ) -> None:
         mapped: dict[str, str] = {}  # joint -> key of the first servo row that maps it
         for key, s in servos:
+            if not s.drives:
+                continue
             for j in s.joints:
                 mapped.setdefault(j, f"{key}.joints.{j}")
                 if j not in limits and not self.loc.lines.get(f"joints.{j}"):
                     self.problem(
                         f"{key}.joints.{j}", f"{s.describe()}: joint {j} has no limits under 'joints:'"
+                    )
+        for key, s in servos:
+            for j in s.joints if s.role == "follow" else ():
+                if j not in mapped:
+                    self.problem(
+                        f"{key}.follow.{j}",
+                        f"{s.describe()}: follows {j}, which no servo drives (a follower copies a joint "
+                        "that a servo's joints: row drives; give this servo joints: instead)",
                     )
         for j, ukey in unmapped.items():
             if j in mapped:
@@ -763,7 +928,7 @@ class _Validator:
                     key,
                     f"joints neither mapped by a servo nor listed in 'unmapped': {', '.join(missing)}",
                 )
-        self.coupling(servos)
+        self.coupling([(k, s) for k, s in servos if s.drives])
 
     def coupling(self, servos: list[tuple[str, ServoSpec]]) -> None:
         """Servos sharing joints must have linearly independent rows (see the module docstring)."""

@@ -52,6 +52,7 @@ _FAMILY_KEYS = (
     "sources",
     "error_bits",
     "hardware_error_bits",
+    "baud_rates",
     "registers",
     "emulator",
 )
@@ -69,7 +70,7 @@ _MODEL_KEYS = (
     "registers",
     "emulator",
 )
-_REGISTER_KEYS = ("address", "size", "access", "sign", "sign_bit", "default")
+_REGISTER_KEYS = ("address", "size", "access", "sign", "sign_bit", "default", "values", "range", "max_from")
 _FAMILY_EMULATOR_KEYS = (
     "speed_register",
     "speed_unit_rpm",
@@ -148,7 +149,7 @@ class ModelParser:
         for k in ("protocol", "byte_order", "eeprom_end"):
             if k in raw:
                 fam[k] = raw[k]
-        for k in ("sources", "error_bits", "hardware_error_bits", "emulator"):
+        for k in ("sources", "error_bits", "hardware_error_bits", "baud_rates", "emulator"):
             if k in raw:
                 merged = dict(fam.get(k, {}))
                 merged.update(_mapping(self, loc, raw[k], f"{key}.{k}"))
@@ -176,6 +177,11 @@ class ModelParser:
                     text, str
                 ):
                     self.problem(loc, f"{key}.{k}.{bit}", "must map one bit (0x01..0x80) to a name")
+        for code, bps in fam.get("baud_rates", {}).items():
+            if not (_is_int(code) and 0 <= code <= 0xFF and _is_int(bps) and bps > 0):
+                self.problem(
+                    loc, f"{key}.baud_rates.{code}", "must map a register value 0..255 to a baud (bit/s)"
+                )
         self.families[name] = fam
 
     # ---------------------------------------------------------------- models
@@ -214,6 +220,7 @@ class ModelParser:
                 "byte_order": family["byte_order"],
                 "error_bits": dict(family.get("error_bits", {})),
                 "hardware_error_bits": dict(family.get("hardware_error_bits", {})),
+                "baud_rates": dict(family.get("baud_rates", {})),
                 "registers": {},
                 "emulator": dict(family.get("emulator", {})),
                 "sources": {"registers": family.get("sources", {}).get("registers")},
@@ -264,6 +271,7 @@ class ModelParser:
             registers=MappingProxyType(dict(regs)),
             error_bits=MappingProxyType(dict(base["error_bits"])),
             hardware_error_bits=MappingProxyType(dict(base["hardware_error_bits"])),
+            baud_rates=MappingProxyType(dict(base.get("baud_rates", {}))),
             sources=MappingProxyType({k: str(v) for k, v in sources.items() if v is not None}),
             emulator=MappingProxyType(_frozen(emulator)),
             defined_at=loc.where(key),
@@ -300,6 +308,11 @@ class ModelParser:
             )
         if m.get("fast_sync_read") is True and m.get("sync_read") is False:
             self.problem(loc, f"{key}.fast_sync_read", "a model with fast sync read has sync read too")
+        for rname, reg in regs.items():
+            if reg.max_from is not None and reg.max_from not in regs:
+                self.problem(
+                    loc, f"{key}.registers.{rname}.max_from", f"{reg.max_from!r} is not one of its registers"
+                )
         missing = [r for r in REQUIRED_REGISTERS if r not in regs]
         if missing:
             self.problem(loc, f"{key}.registers", f"missing registers the bridge needs: {', '.join(missing)}")
@@ -379,6 +392,18 @@ class ModelParser:
         if not _is_int(default):
             self.problem(loc, f"{key}.default", f"{default!r} is not a whole number")
             ok = False
+        values, rng, max_from = raw.get("values"), raw.get("range"), raw.get("max_from")
+        if values is not None and not (isinstance(values, list) and values and all(map(_is_int, values))):
+            self.problem(loc, f"{key}.values", f"{values!r} must be a list of whole numbers")
+            ok = False
+        if rng is not None and not (
+            isinstance(rng, list) and len(rng) == 2 and all(map(_is_int, rng)) and rng[0] <= rng[1]
+        ):
+            self.problem(loc, f"{key}.range", f"{rng!r} must be [lo, hi] whole numbers with lo <= hi")
+            ok = False
+        if max_from is not None and not isinstance(max_from, str):
+            self.problem(loc, f"{key}.max_from", f"{max_from!r} must be a register name")
+            ok = False
         if not ok:
             return None
         if sign == "twos":
@@ -389,7 +414,16 @@ class ModelParser:
             bit, magnitude = None, False
         area = "eeprom" if address < eeprom_end else "ram"
         return Register(
-            address, size, access=access, area=area, sign_bit=bit, sign_magnitude=magnitude, default=default
+            address,
+            size,
+            access=access,
+            area=area,
+            sign_bit=bit,
+            sign_magnitude=magnitude,
+            default=default,
+            values=tuple(values) if values is not None else None,
+            range=(rng[0], rng[1]) if rng is not None else None,
+            max_from=max_from,
         )
 
     def _unknown(self, raw: Mapping, allowed: Iterable[str], loc: Locations, key: str) -> None:
@@ -457,6 +491,7 @@ def _model_fields(m) -> dict[str, Any]:
         "byte_order": m.byte_order,
         "error_bits": dict(m.error_bits),
         "hardware_error_bits": dict(m.hardware_error_bits),
+        "baud_rates": dict(m.baud_rates),
         "registers": dict(m.registers),
         "emulator": {k: dict(v) if isinstance(v, Mapping) else v for k, v in m.emulator.items()},
         "sources": dict(m.sources),

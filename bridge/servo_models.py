@@ -35,6 +35,21 @@ class Register:
     sign_bit: int | None = None
     sign_magnitude: bool = False
     default: int = 0
+    # what the firmware takes (a write of anything else is refused where ``FirmwareRules`` says so):
+    values: tuple[int, ...] | None = None  # these values only
+    range: tuple[int, int] | None = None  # lo..hi inclusive
+    max_from: str | None = None  # |value| at most this other register's value (Goal Current <= Limit)
+
+    def allows(self, value: int) -> bool:
+        """``value`` is one the item takes by its own table (``max_from`` aside)."""
+        if self.values is not None and value not in self.values:
+            return False
+        return self.range is None or self.range[0] <= value <= self.range[1]
+
+    def allowed_text(self) -> str:
+        if self.values is not None:
+            return ", ".join(map(str, self.values))
+        return f"{self.range[0]}..{self.range[1]}" if self.range else "any"
 
 
 @dataclass(frozen=True)
@@ -55,6 +70,8 @@ class ServoModel:
     hardware_error_bits: MappingProxyType = field(repr=False)  # for X-series register 70
     # the firmware answers FAST_SYNC_READ (0x8A, Dynamixel 2.0): one merged status for all servos
     fast_sync_read: bool = False
+    # Baud Rate register value -> bit/s (the firmware's table); empty where the data gives none
+    baud_rates: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), repr=False)
     sources: MappingProxyType = field(
         default_factory=lambda: MappingProxyType({}), repr=False
     )  # fact -> source
@@ -80,6 +97,10 @@ class ServoModel:
 
     def has(self, name: str) -> bool:
         return name in self.registers
+
+    def baud_code(self, baud: int) -> int | None:
+        """The Baud Rate register value for ``baud`` bit/s, or None if the firmware has none for it."""
+        return next((code for code, bps in self.baud_rates.items() if bps == baud), None)
 
 
 def _load_shipped() -> tuple[MappingProxyType, MappingProxyType]:

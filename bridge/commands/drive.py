@@ -17,6 +17,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     _shared.add_scenario(p)
     _shared.add_motion(p, live=True)
     _shared.add_drive_options(p)
+    _shared.add_nominal(p)
     _rerun.add_rerun(p)
     p.add_argument("--yes", action="store_true", help="do not ask for confirmation before moving")
 
@@ -40,6 +41,8 @@ def drive_source(
     from bridge.progress import Progress
     from bridge.sources import SimulationSource
 
+    mock = all(b.protocol == "mock" for b in hand.buses.values())
+    _shared.check_calibrated(hand, nominal=getattr(args, "nominal", False), mock=mock)
     meta = _shared.log_meta(hand, scenario, mode=kind, source=source.description)
     log = _shared.open_drive_log(args, kind, hand, meta, inputs)  # checked before anything moves
     rerun = _rerun.rerun_target(args, [*inputs, *_shared.run_inputs(hand.path)])
@@ -47,7 +50,9 @@ def drive_source(
     _shared.confirm(f"Move {len(hand.servos)} servos of {hand.name} on {where} with torque on?", args.yes)
     timing = {} if clock is None else {"clock": clock, "sleep": sleep}
     buses = {name: bus_for(hand, name, **({"clock": clock} if clock else {})) for name in hand.buses}
-    config = DriveConfig(rate_hz=args.rate, on_fault=args.on_fault, read_loads=args.loads)
+    config = DriveConfig(
+        rate_hz=args.rate, on_fault=args.on_fault, read_loads=args.loads, setup=not args.no_setup
+    )
     # in real time the loop must not wait for the view: frames it cannot take are dropped
     view = _rerun.open_view(rerun, name=f"{kind} {hand.name}", block=clock is not None, hand=hand,
                             force=args.force)  # fmt: skip
@@ -74,6 +79,7 @@ def drive_source(
         "closed_on_load": result.held_joints,
         "sensed_contacts": result.sensed_contacts,
         "warnings": result.warnings,
+        "setup_writes": result.setup_writes,
         "log": str(log.path) if log.created else None,
         "log_rows": rows,
         **totals,

@@ -43,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
     from sim.model import LIVE
 
     hand = load_hand(args.hand).with_mock_buses()
+    _shared.check_calibrated(hand, nominal=True, mock=True)
     scenario = _shared.load_run_scenario(args)
     meta = _shared.log_meta(hand, scenario, mode="dry-run")
     log = _shared.open_drive_log(args, "dry-run", hand, meta, _shared.scenario_inputs(args, scenario))
@@ -59,7 +60,9 @@ def run(args: argparse.Namespace) -> int:
         clock, sleep = virtual, virtual.advance
     # history=0: the mock buses keep no record of their writes (nobody reads them; memory stays flat)
     buses = {name: bus_for(hand, name, clock=clock, obstacle=obstacle, history=0) for name in hand.buses}
-    config = DriveConfig(rate_hz=args.rate, on_fault=args.on_fault, read_loads=args.loads)
+    config = DriveConfig(
+        rate_hz=args.rate, on_fault=args.on_fault, read_loads=args.loads, setup=not args.no_setup
+    )
     virtual_time = isinstance(clock, ManualClock)  # nothing waits on the clock: keep every frame
     view = _rerun.open_view(
         rerun, name=f"dry-run {scenario.name}", block=virtual_time, hand=hand, force=args.force
@@ -96,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
         "read_failures": result.read_failures,
         "closed_on_load": result.held_joints,
         "sensed_contacts": result.sensed_contacts,
+        "setup_writes": result.setup_writes,
         "log": str(log.path) if log.created else None,
         "log_rows": rows,
         **totals,

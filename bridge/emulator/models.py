@@ -78,6 +78,7 @@ class FirmwareRules:
     ``sync_read`` (and ``fast_sync_read`` for 0x8A).
     ``memory_size``: bytes of control table (reads beyond are an error).
     ``torque_values``: the values Torque Enable accepts (others: Data Range error); empty: any.
+    ``homing_offset``: how the ``homing_offset`` register moves the readings (see the field).
     """
 
     name: str
@@ -92,6 +93,13 @@ class FirmwareRules:
     bulk_read: bool
     memory_size: int
     torque_values: frozenset = frozenset({0, 1})
+    # the firmware refuses a value outside an item's table (``Register.values``/``range``: a Data Range
+    # error; ``max_from``: a Data Limit error), as ROBOTIS documents for Protocol 2.0 ("Data Range
+    # Error: data to be written is out of the range"; /docs/en/dxl/protocol2/#error)
+    value_checks: bool = False
+    # how a model's homing_offset register moves its readings: "add" (Dynamixel X: present = encoder
+    # + offset), "subtract_wrapped" (Feetech STS: (encoder - offset) mod one turn), or None
+    homing_offset: str | None = None
 
 
 _ALL = frozenset({"read", "write"})
@@ -99,6 +107,10 @@ RULES: MappingProxyType = MappingProxyType(
     {
         "dynamixel2": FirmwareRules(
             name="dynamixel2",
+            # "Data in the EEPROM Area can only be written to if Torque Enable(64) is cleared to 0"
+            # (ROBOTIS e-manual, X series control table, e.g. /docs/en/dxl/x/xc330-m288/#control-table):
+            # Operating Mode (11), Current Limit (38), Return Delay Time (9) among them; an attempt
+            # with torque on is an Access Error (0x07, /docs/en/dxl/protocol2/#error)
             eeprom_locked_by="torque_enable",
             partial_writes=False,
             goal_outside_limits="refuse",
@@ -109,6 +121,10 @@ RULES: MappingProxyType = MappingProxyType(
             sync_read=True,
             bulk_read=True,
             memory_size=228,
+            # "Present Position(132) = Actual Position + Homing Offset(20)": e-manual X series,
+            # e.g. /docs/en/dxl/x/xc330-m288/#homing-offset
+            homing_offset="add",
+            value_checks=True,
         ),
         "dynamixel1": FirmwareRules(
             name="dynamixel1",
@@ -136,6 +152,8 @@ RULES: MappingProxyType = MappingProxyType(
             bulk_read=False,
             memory_size=86,
             torque_values=frozenset(),  # 128 = "calibrate the middle" on STS; stored, torque stays off
+            # register 31, "position correction": the reading is the encoder minus it, within a turn
+            homing_offset="subtract_wrapped",
         ),
         "feetech-scs": FirmwareRules(
             name="feetech-scs",
@@ -150,6 +168,8 @@ RULES: MappingProxyType = MappingProxyType(
             bulk_read=False,
             memory_size=86,
             torque_values=frozenset(),  # 128 = "calibrate the middle" on STS; stored, torque stays off
+            # register 31, "position correction": the reading is the encoder minus it, within a turn
+            homing_offset="subtract_wrapped",
         ),
     }
 )

@@ -19,6 +19,8 @@ families:
       0x04: overheating
       0x08: over-current
       0x20: overload
+    # Baud Rate (6): value -> bps (FTServo SMS_STS.h / SCSCL.h: SMS_STS_1M 0 ... SMS_STS_38400 7)
+    baud_rates: {0: 1000000, 1: 500000, 2: 250000, 3: 128000, 4: 115200, 5: 76800, 6: 57600, 7: 38400}
     registers:
       firmware_major: {address: 0, size: 1, access: r}
       firmware_minor: {address: 1, size: 1, access: r}
@@ -29,6 +31,12 @@ families:
       status_return_level: {address: 8, size: 1, default: 1}
       min_position_limit: {address: 9, size: 2, default: 0}
       max_position_limit: {address: 11, size: 2, default: 4095}
+      # EEPROM setup items (LeRobot feetech/tables.py STS_SMS_SERIES_CONTROL_TABLE; its
+      # configure_motors notes P_Coefficient 32 and D_Coefficient 32 as the defaults)
+      max_torque_limit: {address: 16, size: 2, default: 1000}
+      p_coefficient: {address: 21, size: 1, default: 32}
+      d_coefficient: {address: 22, size: 1, default: 32}
+      i_coefficient: {address: 23, size: 1}
       homing_offset: {address: 31, size: 2, sign_bit: 11}
       operating_mode: {address: 33, size: 1}
       torque_enable: {address: 40, size: 1}
@@ -65,6 +73,8 @@ families:
       0x04: overheating
       0x08: over-current
       0x20: overload
+    # Baud Rate (6): value -> bps (FTServo SMS_STS.h / SCSCL.h: SMS_STS_1M 0 ... SMS_STS_38400 7)
+    baud_rates: {0: 1000000, 1: 500000, 2: 250000, 3: 128000, 4: 115200, 5: 76800, 6: 57600, 7: 38400}
     registers:
       firmware_major: {address: 0, size: 1, access: r}
       firmware_minor: {address: 1, size: 1, access: r}
@@ -75,6 +85,11 @@ families:
       status_return_level: {address: 8, size: 1, default: 1}
       min_position_limit: {address: 9, size: 2, default: 0}
       max_position_limit: {address: 11, size: 2, default: 1023}
+      # EEPROM setup items, as on STS (LeRobot feetech/tables.py SCS_SERIES_CONTROL_TABLE)
+      max_torque_limit: {address: 16, size: 2, default: 1000}
+      p_coefficient: {address: 21, size: 1, default: 32}
+      d_coefficient: {address: 22, size: 1, default: 32}
+      i_coefficient: {address: 23, size: 1}
       torque_enable: {address: 40, size: 1}
       acceleration: {address: 41, size: 1}
       goal_position: {address: 42, size: 2}
@@ -164,7 +179,7 @@ models:
     fast_sync_read: false
     sources:
       model_number: LeRobot src/lerobot/motors/feetech/tables.py MODEL_NUMBER_TABLE (scs0009 = 1284, big-endian at address 3)
-      sync_read: rustypot src/servo/feetech/scs0009.rs declares supports_sync_read = false (the wording quoted in issue 11 was not found in the stored revision); LeRobot FeetechMotorsBus refuses sync_read on the SCS protocol (protocols.md 3.3); the AmazingHand drives its SCS0009s with sync write only (servo-hands.md)
+      sync_read: rustypot src/servo/feetech/scs0009.rs declares supports_sync_read = false (the wording quoted in issue 11 was not found in the stored revision); LeRobot FeetechMotorsBus refuses sync_read on the SCS protocol (docs/protocols.md 3.3); the AmazingHand drives its SCS0009s with sync write only (pollen-robotics/AmazingHand PythonExample, rustypot Scs0009PyController)
       fast_sync_read: Feetech has no FAST_SYNC_READ instruction (scservo_sdk scservo_def.py)
     emulator:
       max_speed_rpm: 100.0  # 2048 ticks/s: 0.1 s/60 degrees at 4.8 V
