@@ -62,10 +62,12 @@ _BUS_TESTS = (
     "tests/bridge/test_safety_mutants.py",
     "tests/bridge/test_bus_mutants.py",
 )
+# In-process tests only: the emulator-over-pty tests (tests/integration/) cost 15 s a mutant and the
+# subprocess ones cannot be selected per mutant; tests/bridge/test_drive_mutants.py covers their paths.
 _DRIVE_TESTS = (
     "tests/bridge/test_drive.py",
+    "tests/bridge/test_drive_mutants.py",
     "tests/bridge/test_safety_mutants.py",
-    "tests/integration/test_faults_stops.py",
 )
 
 # module -> the test files that exercise it (paths from the repository root)
