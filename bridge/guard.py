@@ -39,6 +39,7 @@ class _TorqueOff(Protocol):
 
 
 def _not_stopping() -> set[int]:
+    """The signals that never stop a run (module docstring), those of them this platform has."""
     names = (
         "SIGKILL SIGSTOP "  # cannot be caught
         "SIGSEGV SIGBUS SIGFPE SIGILL SIGTRAP SIGSYS SIGABRT SIGEMT "  # raised by a fault in the process
@@ -48,9 +49,15 @@ def _not_stopping() -> set[int]:
     return {int(getattr(signal, n)) for n in names.split() if hasattr(signal, n)}
 
 
-STOP_SIGNALS: tuple[int, ...] = tuple(
-    sorted(int(s) for s in signal.valid_signals() if int(s) not in _not_stopping())
-)
+def stop_signals() -> tuple[int, ...]:
+    """The platform's signals that stop a run, ascending: every valid signal but ``_not_stopping()``.
+    Computed once at import as ``STOP_SIGNALS``; a function so that tests (and mutation testing, which
+    cannot switch mutants in import-time code) can check the derivation itself."""
+    skip = _not_stopping()
+    return tuple(sorted(int(s) for s in signal.valid_signals() if int(s) not in skip))
+
+
+STOP_SIGNALS: tuple[int, ...] = stop_signals()
 _PYTHON_IGNORES = {int(getattr(signal, "SIGPIPE", -1))}  # Python sets SIG_IGN itself at start-up
 
 

@@ -2,6 +2,7 @@
 
 import os
 import signal
+import sys
 
 import pytest
 
@@ -89,3 +90,44 @@ def test_a_real_time_signal_has_a_name():
     from bridge.guard import signal_name
 
     assert signal_name(signal.SIGRTMIN + 3) == "SIGRTMIN+3" and signal_name(signal.SIGHUP) == "SIGHUP"
+
+
+# The derivation of STOP_SIGNALS, checked by calling it: the module computes it at import, where
+# mutation testing cannot switch a mutant in (tools/mutate.py bridge/guard.py).
+LINUX_NOT_STOPPING = (
+    "SIGKILL SIGSTOP SIGSEGV SIGBUS SIGFPE SIGILL SIGTRAP SIGSYS SIGABRT SIGXFSZ "
+    "SIGCHLD SIGCONT SIGURG SIGWINCH SIGTSTP SIGTTIN SIGTTOU"
+).split()
+linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux's signal set")
+
+
+@linux_only
+def test_the_signals_that_never_stop_a_run_are_exactly_the_documented_ones():
+    from bridge.guard import _not_stopping
+
+    assert _not_stopping() == {int(getattr(signal, n)) for n in LINUX_NOT_STOPPING}
+
+
+@linux_only
+def test_every_other_signal_stops_a_run_in_ascending_order():
+    from bridge.guard import STOP_SIGNALS, stop_signals
+
+    got = stop_signals()
+    assert got == STOP_SIGNALS
+    assert isinstance(got, tuple) and all(type(s) is int for s in got)
+    assert list(got) == sorted(got)
+    skip = {int(getattr(signal, n)) for n in LINUX_NOT_STOPPING}
+    assert set(got) == {int(s) for s in signal.valid_signals()} - skip
+    for name in ("SIGHUP", "SIGINT", "SIGQUIT", "SIGTERM", "SIGUSR1", "SIGPIPE", "SIGALRM", "SIGRTMIN"):
+        assert int(getattr(signal, name)) in got
+
+
+def test_a_signal_the_platform_refuses_does_not_stop_the_guard_taking_the_next_ones():
+    class Guard(TorqueGuard):
+        SIGNALS = (int(signal.SIGKILL), int(signal.SIGUSR1))  # SIGKILL cannot be caught: OSError
+
+    before = signal.getsignal(signal.SIGUSR1)
+    with Guard([FakeBus()]) as guard:
+        assert signal.getsignal(signal.SIGUSR1) == guard._handler
+        assert int(signal.SIGKILL) not in guard._previous
+    assert signal.getsignal(signal.SIGUSR1) == before
