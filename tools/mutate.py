@@ -31,8 +31,9 @@ Settings, and why:
 - ``--max-children`` defaults to 1 (the machine is shared); ``PYTHONPATH`` points subprocesses that a
   test starts (``python -m bridge ...``) at the mutated copy too, so those tests can kill mutants.
 
-To add the simulation's step when its rewrite lands: one line per module in ``MODULES``, e.g.
-``"sim/forces.py": ("tests/sim/test_forces.py",),``.
+- ``sim/`` modules run under ``NUMBA_DISABLE_JIT=1`` (plain Python: no 15 s compile per mutant), with
+  their ``@jit`` lines commented out in the copy, since mutmut 3 does not mutate decorated functions
+  (``_unjit``; under that setting ``jit`` is the identity, so the code tested is the same).
 """
 
 from __future__ import annotations
@@ -70,6 +71,13 @@ _DRIVE_TESTS = (
     "tests/bridge/test_safety_mutants.py",
 )
 
+# The step's hand-computed tests and the scenario runs that check the same physics end to end.
+_SIM_TESTS = (
+    "tests/sim/test_physics_by_hand.py",
+    "tests/sim/test_sim_step.py",
+    "tests/sim/test_sim_forces.py",
+)
+
 # module -> the test files that exercise it (paths from the repository root)
 MODULES: dict[str, tuple[str, ...]] = {
     "bridge/jointmap.py": (
@@ -93,8 +101,10 @@ MODULES: dict[str, tuple[str, ...]] = {
         "tests/bridge/test_handfile_mutants.py",
     ),
     "bridge/calibration.py": ("tests/bridge/test_calibration.py", "tests/bridge/test_calibration_mutants.py"),
-    # the simulation's step (issue 16's physics part) goes here when its rewrite lands, e.g.
-    # "sim/forces.py": ("tests/sim/test_forces.py",),
+    # the step's physics: force transfer, contact, integration (run as plain Python, see _SIM_ENV)
+    "sim/forces.py": _SIM_TESTS,
+    "sim/contact.py": _SIM_TESTS,
+    "sim/integrate.py": _SIM_TESTS,
 }
 
 DISABLED_MUTATION_TYPES = ("string.lower", "string.upper")
@@ -105,6 +115,23 @@ DESELECT = (
     "tests/bridge/test_bus_emulated.py::test_a_lossy_link_never_passes_a_stale_value_as_fresh",
     "tests/bridge/test_bus_emulated.py::test_late_replies_are_not_taken_for_another_register",
 )
+# The simulation's physics is numba-compiled (``sim.infra.jit.jit``). mutmut 3 leaves decorated
+# functions alone, and a compiled mutant would cost a 15 s compile each; so for a ``sim/`` module the
+# run sets NUMBA_DISABLE_JIT=1, under which ``jit`` returns the very function it was given (plain
+# Python), and the module's ``@jit`` lines are turned into comments in the private copy only (the
+# same identity, written out; line numbers are kept). The working tree is never touched.
+_SIM_ENV = {"NUMBA_DISABLE_JIT": "1"}
+_JIT_LINE = re.compile(r"^(\s*)(@jit(\(.*\))?\s*)$", re.MULTILINE)
+
+
+def _unjit(path: Path) -> int:
+    """Comment out the ``@jit`` decorators of one module (in the mutation copy); returns how many."""
+    text = path.read_text(encoding="utf-8")
+    new, n = _JIT_LINE.subn(r"\1# \2  (identity under NUMBA_DISABLE_JIT=1: tools/mutate.py)", text)
+    path.write_text(new, encoding="utf-8")
+    return n
+
+
 # Survivors reviewed as equivalent (they cannot change behaviour), one a line:
 #   module | the mutated line, as `mutmut show` prints it after "+" (or re:REGEX) | why
 EQUIVALENTS = Path(__file__).with_name("mutate_equivalents.txt")
@@ -270,6 +297,9 @@ def run_module(module: str, *, max_children: int, worktree: bool, keep: bool, lo
         shutil.rmtree(copy)
     _copy_tree(copy, worktree=worktree)
     _configure(copy, module, tests)
+    sim = module.startswith("sim/")
+    if sim:
+        _unjit(copy / module)
     # made before mutmut starts: a PYTHONPATH entry that does not exist at start-up is skipped for
     # good by the import system, and the tests would then import the working tree's modules
     (copy / "mutants").mkdir()
@@ -277,6 +307,8 @@ def run_module(module: str, *, max_children: int, worktree: bool, keep: bool, lo
     # subprocesses a test starts import the mutated copy too (mutmut sets MUTANT_UNDER_TEST for them)
     env["PYTHONPATH"] = os.pathsep.join([str(copy / "mutants"), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     env.pop("GRASPBRIDGE_HW_PORT", None)  # never on hardware
+    if sim:
+        env.update(_SIM_ENV)
     with open(copy / "mutmut.log", "w", encoding="utf-8") as out:
         proc = subprocess.run(
             [_mutmut(), "run", "--max-children", str(max_children)],
