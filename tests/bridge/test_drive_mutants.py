@@ -11,6 +11,7 @@ import pytest
 from bridge.buses.mock import ManualClock
 from bridge.drive import (
     DriveConfig,
+    DriveFaultError,
     Driver,
     PortLostError,
     _torque_text,
@@ -217,3 +218,376 @@ def test_a_log_write_that_fails_says_where_torque_is(tmp_path):
     assert err.value.__cause__ is None and err.value.__suppress_context__
     assert driver.result.stopped_by == "error"
     assert not any(s.torque for s in bus.mock_servos.values())
+
+
+# ---------------------------------------------------------------------- naming, reading, health
+
+
+def _unit_driver(hand_name="amazinghand_left", thresholds=None, config=None, extra_servo=False):
+    """A Driver on mock buses (not run): for calling its steps one at a time."""
+    from dataclasses import replace
+
+    from bridge.buses.mock import MockBus
+
+    hand = load_hand(hand_name).with_mock_buses()
+    if thresholds is not None:
+        servos = tuple(replace(s, load_threshold=thresholds.get(s.id)) for s in hand.servos)
+        hand = replace(hand, servos=servos)
+    clock = ManualClock()
+    buses = {n: bus_for(hand, n, clock=clock) for n in hand.buses}
+    if extra_servo:  # the bus knows one servo more than the hand: the driver reads only its own
+        (name,) = hand.buses
+        first = hand.servos[0]
+        servos = {**{s.id: s.model for s in hand.servos}, 99: first.model}
+        ranges = {**buses[name].safe_ranges, 99: buses[name].safe_ranges[first.id]}
+        buses[name] = MockBus(name, servos=servos, safe_ranges=ranges, clock=clock)
+    source = ReplaySource(_targets(), DT)
+    return Driver(hand, buses, source, config=config, clock=clock, sleep=clock.advance)
+
+
+def test_joints_of_a_coupled_servo_are_joined_with_plus():
+    driver = _unit_driver("tendon5")
+    assert driver.joints_of(2) == "index_proximal_x+index_intermediate_x+index_distal_x"
+
+
+def test_a_fault_without_a_servo_names_none():
+    driver = _unit_driver()
+    err = driver._fault("the bus failed", None)
+    assert isinstance(err, DriveFaultError)
+    assert str(err) == "the bus failed" and err.servo_id is None and err.joint is None
+    err = driver._fault("is hot", 12)
+    assert str(err) == f"{driver.hand.servo(12).describe()}: is hot"
+    assert err.servo_id == 12 and err.joint == "index_proximal_x+index_proximal_y"
+
+
+@pytest.mark.parametrize(
+    ("read_loads", "phase", "want"),
+    [
+        ("always", "approach", {11, 12, 13, 14, 15, 16, 17, 18}),
+        ("contact", "close", {11, 13, 17}),  # only servos with a threshold, only while closing
+        ("contact", "lift", set()),
+        ("contact", "", set()),
+        ("never", "close", set()),
+    ],
+)
+def test_read_hands_on_the_loads_read_loads_asks_for(read_loads, phase, want):
+    thresholds = {11: 300.0, 13: 250.0, 17: 300.0}
+    driver = _unit_driver(thresholds=thresholds, config=DriveConfig(read_loads=read_loads))
+    for bus in driver.buses.values():
+        bus.open()
+    positions, loads = driver._read(phase)
+    assert set(positions) == set(driver.hand.ids)
+    assert all(r.ok for r in positions.values())
+    assert set(loads) == want
+    # the start-up pose reads positions only, whatever read_loads says
+    positions, loads = driver._read(phase, with_loads=False)
+    assert set(positions) == set(driver.hand.ids) and loads == {}
+
+
+def test_read_asks_the_bus_for_the_hands_servos_only():
+    driver = _unit_driver(extra_servo=True, config=DriveConfig(read_loads="always"))
+    for bus in driver.buses.values():
+        bus.open()
+    positions, loads = driver._read("close")
+    assert set(positions) == set(loads) == set(driver.hand.ids)
+
+
+def _reading(value=100, ok=True, fault=None):
+    from bridge.buses.base import Reading
+
+    return Reading(value, ok, 0.0 if ok else None, None if ok else "no reply (timeout)", fault=fault)
+
+
+def test_health_stops_on_a_fault_in_the_position_reading_alone():
+    driver = _unit_driver()
+    with pytest.raises(DriveFaultError, match=r"servo 12 .*hardware fault: overheating") as err:
+        driver._check_health({11: _reading(), 12: _reading(fault="overheating")}, {}, 1.0)
+    assert err.value.servo_id == 12
+
+
+def test_health_stops_on_a_fault_in_the_load_reading_alone():
+    driver = _unit_driver()
+    positions = {11: _reading(), 12: _reading()}
+    with pytest.raises(DriveFaultError, match=r"servo 12 .*hardware fault: overload"):
+        driver._check_health(positions, {11: _reading(), 12: _reading(fault="overload")}, 1.0)
+    assert driver._check_health(positions, {11: _reading(), 12: _reading()}, 1.0) == ""
+
+
+def test_health_warns_once_per_servo_and_fault():
+    driver = _unit_driver(config=DriveConfig(on_fault="warn"))
+    hot = {11: _reading(fault="overheating"), 12: _reading(fault="overload")}
+    event = driver._check_health(hot, {}, 1.0)
+    d11, d12 = driver.hand.servo(11).describe(), driver.hand.servo(12).describe()
+    assert event == (
+        f"{d11}: hardware fault overheating (continuing: on_fault=warn); "
+        f"{d12}: hardware fault overload (continuing: on_fault=warn)"
+    )
+    assert driver._check_health(hot, {}, 1.1) == ""  # said once
+    assert driver.result.warnings == event.split("; ")
+
+
+# ---------------------------------------------------------------------- closing on contact
+
+
+def _q(**joints):
+    q = np.zeros(len(JOINTS))
+    for name, value in joints.items():
+        q[JOINT_INDEX[name]] = value
+    return q
+
+
+def test_a_load_at_the_threshold_holds_the_flexion_joints_only():
+    driver = _unit_driver()
+    q = _q(index_proximal_x=0.4, index_proximal_y=0.1)
+    event = driver._contact_holds({11: _reading(300)}, q)
+    assert driver._hold == {"index_proximal_x": 0.4}  # the spread joint goes on
+    d11 = driver.hand.servo(11).describe()
+    assert event == f"contact: {d11} load 300 >= 300, index_proximal_x holds at 0.4000 rad"
+    # held once: a later, larger load does not move the hold or repeat the event
+    assert driver._contact_holds({11: _reading(-900), 12: _reading(-900)}, _q(index_proximal_x=0.9)) == ""
+    assert driver._hold == {"index_proximal_x": 0.4}
+
+
+def test_contact_looks_at_every_servo_past_one_below_its_threshold_or_unread():
+    driver = _unit_driver(thresholds={11: 300.0, 12: None, 13: 300.0, 15: 300.0, 17: 300.0})
+    q = _q(middle_proximal_x=0.5, ring_proximal_x=0.6, thumb_proximal_x=0.7)
+    loads = {
+        11: _reading(299),  # below: no hold
+        12: _reading(900),  # no threshold: never holds
+        # 13: no reading at all
+        15: _reading(-300),  # a load either way
+        16: _reading(900),  # not this servo's threshold (none)
+        17: _reading(301),
+    }
+    event = driver._contact_holds(loads, q)
+    assert driver._hold == {"ring_proximal_x": 0.6, "thumb_proximal_x": 0.7}
+    d15, d17 = driver.hand.servo(15).describe(), driver.hand.servo(17).describe()
+    assert event == (
+        f"contact: {d15} load -300 >= 300, ring_proximal_x holds at 0.6000 rad; "
+        f"contact: {d17} load 301 >= 300, thumb_proximal_x holds at 0.7000 rad"
+    )
+
+
+def test_a_failed_load_read_never_holds_even_with_a_value():
+    driver = _unit_driver()
+    failed = _reading(900, ok=False)  # a value that is not fresh is not a load
+    assert driver._contact_holds({11: failed, 12: _reading(None)}, _q(index_proximal_x=0.4)) == ""
+    assert driver._hold == {}
+
+
+def test_holds_cap_closing_and_leave_opening_and_unknown_joints_alone():
+    driver = _unit_driver()
+    q = _q(index_proximal_x=0.8, middle_proximal_x=0.2)
+    assert driver._apply_holds(q) is q  # nothing held: the same array
+    driver._hold = {"index_proximal_x": 0.5, "middle_proximal_x": 0.3}
+    out = driver._apply_holds(q)
+    assert out[JOINT_INDEX["index_proximal_x"]] == 0.5  # may not close past the hold
+    assert out[JOINT_INDEX["middle_proximal_x"]] == 0.2  # opening is free
+    assert q[JOINT_INDEX["index_proximal_x"]] == 0.8  # the target itself is not changed
+    q[JOINT_INDEX["index_proximal_x"]] = np.nan
+    assert np.isnan(driver._apply_holds(q)[JOINT_INDEX["index_proximal_x"]])  # no target stays none
+
+
+def test_the_stop_row_is_timed_from_the_runs_start(tmp_path):
+    hand = load_hand("mock25").with_mock_buses()
+    clock = ManualClock(start=1000.0)
+    buses = {n: bus_for(hand, n, clock=clock) for n in hand.buses}
+    log = DriveLogWriter(tmp_path / "drive.csv", hand.ids, {"test": True})
+
+    def hook(k):
+        if k == 10:
+            from bridge.guard import StopRequested
+
+            raise StopRequested(15)
+
+    source = Hooked(ReplaySource(_targets(), DT), hook)
+    driver = Driver(hand, buses, source, log=log, clock=clock, sleep=clock.advance)
+    with pytest.raises(KeyboardInterrupt):
+        driver.run()
+    log.close()
+    rows = read_csv_log(tmp_path / "drive.csv")
+    t = [float(x) for x in rows.column("t")]
+    assert rows.column("phase")[-1] == "stop"
+    assert t[-2] <= t[-1] < t[-2] + 0.05  # seconds since the start, as the rows before it
+
+
+def test_port_lost_with_the_prefix_but_no_reason_keeps_the_message():
+    driver = _unit_driver()
+    gone = driver._port_lost(PortError("cannot use port /dev/x"), [])
+    assert str(gone) == (
+        "port /dev/ttyACM0 went away during the run (cannot use port /dev/x); torque is off on every servo"
+    )
+
+
+# ---------------------------------------------------------------------- stale servos, the start pose
+
+
+def test_a_servo_not_yet_seen_fresh_is_not_stale():
+    driver = _unit_driver()
+    driver._check_stale({11: _reading(None, ok=False)}, 5.0)  # before the start pose: no clock yet
+
+
+def test_stale_at_the_limit_stops_and_names_how_long():
+    driver = _unit_driver(config=DriveConfig(stale_limit_s=0.1))
+    failed = {11: _reading(None, ok=False)}
+    driver._last_fresh = {11: 0.0}
+    driver._check_stale(failed, 0.1 - 2e-9)  # just inside the limit (1 ns slack for float time)
+    with pytest.raises(DriveFaultError) as err:
+        driver._check_stale(failed, 0.1 - 1e-9)
+    assert err.value.servo_id == 11
+    driver._last_fresh = {11: 1.0}
+    with pytest.raises(DriveFaultError) as err:
+        driver._check_stale(failed, 1.25)
+    assert str(err.value) == (
+        f"{driver.hand.servo(11).describe()}: stopped answering: no fresh position for 0.250 s "
+        "(last error: no reply (timeout))"
+    )
+    driver._check_stale({11: _reading()}, 9.0)  # a fresh reading is never stale
+
+
+def test_the_start_pose_needs_every_servo_and_names_the_first_missing():
+    driver = _unit_driver()
+    bus = driver.buses["hand"]
+    bus.open()
+    bus.silence(12)
+    bus.silence(14)
+    with pytest.raises(DriveFaultError) as err:
+        driver._present_pose()
+    assert err.value.servo_id == 12
+    assert str(err.value) == (
+        f"{driver.hand.servo(12).describe()}: no present position at start-up (no reply (timeout))"
+    )
+
+
+def test_the_start_pose_starts_every_servos_stale_clock():
+    driver = _unit_driver()
+    bus = driver.buses["hand"]
+    bus.open()
+    driver.clock.advance(3.5)
+    pose = driver._present_pose()
+    assert pose == {sid: int(t) for sid, t in bus.positions_now().items()}
+    assert all(type(v) is int for v in pose.values())
+    assert driver._last_fresh == dict.fromkeys(driver.hand.ids, 3.5)
+
+
+# ---------------------------------------------------------------------- the log row, the clock
+
+
+class _Rows:
+    def __init__(self):
+        self.records = []
+
+    def write(self, record):
+        self.records.append(record)
+
+
+def test_a_cycle_row_carries_what_was_measured_and_blanks_failed_reads():
+    driver = _unit_driver()
+    driver.log = _Rows()
+    driver._goals = {11: 500, 12: 510}
+    q = _q(index_proximal_x=0.3)
+    positions = {11: _reading(501), 12: _reading(999, ok=False)}
+    loads = {11: _reading(-20), 12: _reading(888, ok=False)}
+    driver._log(1.5, "close", q, positions, loads, 2.5, 0.7, "an event")
+    (rec,) = driver.log.records
+    assert (rec.t, rec.phase, rec.cycle_ms, rec.late_ms, rec.event) == (1.5, "close", 2.5, 0.7, "an event")
+    assert rec.q is q and rec.goals == {11: 500, 12: 510}
+    assert rec.positions == {11: 501, 12: None}  # a failed read is never logged as a value
+    assert rec.loads == {11: -20, 12: None}
+
+
+def test_wait_sleeps_to_the_slot_and_reports_lateness():
+    driver = _unit_driver(config=DriveConfig(realtime=True))
+    slept = []
+    driver.sleep = lambda s: (slept.append(s), driver.clock.advance(s))
+    driver._t0 = 0.0
+    assert driver._wait(5) == 0.0 and slept == [pytest.approx(0.05)]  # early: sleeps to the slot
+    slept.clear()
+    assert driver._wait(5) == 0.0 and slept == []  # on the slot: no sleep, not late
+    driver.clock.advance(0.03)
+    assert driver._wait(5) == pytest.approx(30.0) and slept == []  # 30 ms late
+
+
+def test_wait_without_realtime_never_sleeps_and_is_never_late():
+    driver = _unit_driver(config=DriveConfig(realtime=False))
+    slept = []
+    driver.sleep = slept.append
+    driver._t0 = 0.0
+    assert driver._wait(5) == 0.0 and slept == []
+    driver.clock.advance(1.0)
+    assert driver._wait(5) == 0.0 and slept == []
+
+
+# ---------------------------------------------------------------------- the run's start
+
+
+def test_a_first_target_without_a_joint_holds_that_servo_where_it_is(tmp_path):
+    targets = _targets(n=20)
+    targets.q[:, JOINT_INDEX["middle_proximal_x"]] = np.nan  # the source has no value for it
+    driver, bus, log = _rig(tmp_path, ReplaySource(targets, DT))
+    (middle,) = driver.hand.servos_of_joint("middle_proximal_x")
+    start = bus.positions_now()[middle.id]
+    result = driver.run()
+    log.close()
+    assert result.stopped_by == "end"
+    goals = [w.values[middle.id] for w in bus.writes if w.register == "goal_position"]
+    assert set(goals) == {start}
+
+
+@pytest.mark.parametrize("fraction", [0.25, 0.5])
+def test_the_start_ramp_moves_at_the_configured_fraction(tmp_path, fraction):
+    from bridge.jointmap import JointMap
+
+    targets = _targets(n=5, lo=1.0, hi=1.0)
+    driver, bus, log = _rig(
+        tmp_path, ReplaySource(targets, DT), config=DriveConfig(ramp_speed_fraction=fraction)
+    )
+    present = bus.positions_now()
+    result = driver.run()
+    log.close()
+    jm = JointMap(driver.hand)
+    first = jm.clamp(targets.q[0], hold=present).goals
+    want = jm.start_ramp(present, first, DT, speed_fraction=fraction)
+    assert result.ramp_cycles == len(want) - 1 > 1
+
+
+def test_torque_goes_on_for_the_hands_servos_only(tmp_path):
+    driver = _unit_driver("mock25", extra_servo=True)
+    bus = driver.buses["main"]
+    driver.run()
+    on = {sid for w in bus.writes if w.register == "torque_enable" for sid, v in w.values.items() if v}
+    assert on == set(driver.hand.ids)  # not servo 99, which the bus knows and the hand does not
+    assert not bus.mock_servos[99].torque
+
+
+class _Progress:
+    def __init__(self):
+        self.calls, self.ended = [], 0
+
+    def update(self, k, total, phase):
+        self.calls.append((k, total, phase))
+
+    def done(self):
+        self.ended += 1
+
+
+def test_progress_counts_the_ramp_and_the_trajectory(tmp_path):
+    driver, _, log = _rig(tmp_path, ReplaySource(_targets(n=10), DT))
+    driver.progress = progress = _Progress()
+    result = driver.run()
+    log.close()
+    total = result.ramp_cycles + 10
+    assert progress.calls[0] == (1, total, "ramp")
+    assert progress.calls[-1] == (total, total, "close")
+    assert [k for k, _, _ in progress.calls] == list(range(1, total + 1))
+    assert progress.ended == 1
+
+
+def test_progress_of_a_source_of_unknown_length_has_no_total(tmp_path):
+    source = Hooked(ReplaySource(_targets(n=10), DT), lambda k: None)
+    source.total = None  # a live stream
+    driver, _, log = _rig(tmp_path, source)
+    driver.progress = progress = _Progress()
+    driver.run()
+    log.close()
+    assert progress.calls and all(total is None for _, total, _ in progress.calls)
