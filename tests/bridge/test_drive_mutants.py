@@ -591,3 +591,55 @@ def test_progress_of_a_source_of_unknown_length_has_no_total(tmp_path):
     driver.run()
     log.close()
     assert progress.calls and all(total is None for _, total, _ in progress.calls)
+
+
+# ---------------------------------------------------------------------- the cycles' rows and counts
+
+
+class _TickClock(ManualClock):
+    """Virtual time that also moves 1 ms at every reading of the clock: each cycle takes a whole
+    number of milliseconds, so the cycle times logged are exact."""
+
+    def __call__(self) -> float:
+        self.now = round(self.now + 0.001, 9)
+        return self.now
+
+
+def test_ramp_and_trajectory_rows_are_timed_from_the_start_in_milliseconds(tmp_path):
+    hand = load_hand("mock25").with_mock_buses()
+    clock = _TickClock(start=1000.0)
+    buses = {n: bus_for(hand, n, clock=clock) for n in hand.buses}
+    log = DriveLogWriter(tmp_path / "drive.csv", hand.ids, {"test": True})
+    driver = Driver(hand, buses, ReplaySource(_targets(n=10), DT), log=log, clock=clock, sleep=clock.advance)
+    result = driver.run()
+    log.close()
+    rows = read_csv_log(tmp_path / "drive.csv")
+    phases = rows.column("phase")
+    assert phases.count("ramp") == result.ramp_cycles > 0 and phases.count("close") == 10
+    t = [float(x) for x in rows.column("t")]
+    assert 0.0 < t[0] < 0.1 and t == sorted(t) and t[-1] < 10.0  # from the run's start (1000 s)
+    for ms in (float(x) for x in rows.column("cycle_ms")):
+        assert 1.0 <= ms < 100.0 and abs(ms - round(ms)) < 1e-6  # whole clock ticks, in ms
+    logged = [float(x) for x, p in zip(rows.column("cycle_ms"), phases, strict=True) if p == "close"]
+    assert result.cycle_ms == pytest.approx(logged, abs=1e-6)
+
+
+def test_a_warning_during_the_ramp_is_in_its_row(tmp_path):
+    driver, bus, log = _rig(tmp_path, ReplaySource(_targets(n=10), DT), config=DriveConfig(on_fault="warn"))
+    bus.set_fault(4, "overheating")
+    result = driver.run()
+    log.close()
+    rows = read_csv_log(tmp_path / "drive.csv")
+    first = rows.column("event")[0]
+    assert rows.column("phase")[0] == "ramp" and result.ramp_cycles > 0
+    assert (
+        first == f"{driver.hand.servo(4).describe()}: hardware fault overheating (continuing: on_fault=warn)"
+    )
+
+
+def test_limit_events_are_counted_over_the_whole_run(tmp_path):
+    targets = _targets(n=20, lo=3.0, hi=3.0)  # beyond index_proximal_x's 1.6 rad: clamped every cycle
+    driver, _, log = _rig(tmp_path, ReplaySource(targets, DT))
+    result = driver.run()
+    log.close()
+    assert result.cycles == 20 and result.limit_events >= 20
