@@ -643,3 +643,61 @@ def test_limit_events_are_counted_over_the_whole_run(tmp_path):
     result = driver.run()
     log.close()
     assert result.cycles == 20 and result.limit_events >= 20
+
+
+def test_contact_mode_reads_the_loads_while_closing(tmp_path):
+    hand = load_hand("amazinghand_left").with_mock_buses()
+    clock = ManualClock()
+    buses = {n: bus_for(hand, n, clock=clock) for n in hand.buses}
+    log = DriveLogWriter(tmp_path / "drive.csv", hand.ids, {"test": True})
+    cfg = DriveConfig(read_loads="contact")
+    source = ReplaySource(_targets(n=10, hi=0.5), DT)
+    driver = Driver(hand, buses, source, config=cfg, log=log, clock=clock, sleep=clock.advance)
+    driver.run()
+    log.close()
+    rows = read_csv_log(tmp_path / "drive.csv")
+    closing = [
+        load for load, p in zip(rows.column("load.11"), rows.column("phase"), strict=True) if p == "close"
+    ]
+    assert len(closing) == 10 and all(load != "" for load in closing)
+
+
+def test_limit_events_are_logged_and_speed_limits_are_not(tmp_path):
+    n = 20
+    q = np.zeros((n, len(JOINTS)))
+    q[:, JOINT_INDEX["index_proximal_x"]] = 3.0  # beyond its 1.6 rad every cycle: a joint limit
+    q[::2, JOINT_INDEX["middle_proximal_x"]] = 1.5  # back and forth, faster than the speed limit
+    targets = Targets("<test>", np.arange(n) * DT, q, ["close"] * n, list(JOINTS))
+    driver, _, log = _rig(tmp_path, ReplaySource(targets, DT))
+    result = driver.run()
+    log.close()
+    rows = read_csv_log(tmp_path / "drive.csv")
+    events = [e for e, p in zip(rows.column("event"), rows.column("phase"), strict=True) if p == "close"]
+    assert len(events) == n and all("index_proximal_x" in e for e in events)
+    assert not any("middle_proximal_x" in e for e in events)  # speed limits are counted, not logged
+    assert all("None" not in e for e in events)
+    assert result.limit_events > n  # both kinds counted
+
+
+@pytest.mark.parametrize("phase", ["approach", "close", "lift", "carry", "release"])
+def test_contact_holds_are_looked_for_while_closing_lifting_and_carrying(tmp_path, phase):
+    driver, _, log = _rig(tmp_path, ReplaySource(_targets(n=4, phase=phase), DT))
+    calls = []
+    driver._contact_holds = lambda loads, q: calls.append(q) or ""
+    driver.run()
+    log.close()
+    assert len(calls) == (4 if phase in ("close", "lift", "carry") else 0)
+
+
+def test_read_failures_are_counted_over_the_run(tmp_path):
+    holder = {}
+
+    def hook(k):
+        if k == 5:
+            holder["bus"].fail_reads(7, count=3)
+
+    driver, bus, log = _rig(tmp_path, Hooked(ReplaySource(_targets(n=20), DT), hook), retries=0)
+    holder["bus"] = bus
+    result = driver.run()
+    log.close()
+    assert result.stopped_by == "end" and result.read_failures == 3
