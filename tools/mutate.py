@@ -4,6 +4,8 @@
     tools/mutate.py                          # every module of the safety path, one after another
     tools/mutate.py bridge/jointmap.py       # one module, with only its tests (a few minutes)
     tools/mutate.py --list                   # the modules and the tests each one runs
+    tools/mutate.py bridge/drive.py --keep   # ... then, after adding tests for its survivors:
+    tools/mutate.py bridge/drive.py --again  # re-runs only the mutants the new tests reach
 
 It runs mutmut 3 (``pip install -e '.[mutation]'``) on a private copy of the repository, never on the
 working tree: the committed tree (``HEAD``; ``--worktree`` for the files as they are now, tracked and
@@ -290,19 +292,38 @@ def _scratch(module: str) -> Path:
     return SCRATCH / module.replace("/", "_").removesuffix(".py")
 
 
-def run_module(module: str, *, max_children: int, worktree: bool, keep: bool, log) -> dict:
+def _refresh_tests(copy: Path, *, worktree: bool) -> None:
+    """Replace the kept copy's ``tests/`` and ``pyproject.toml`` by today's (``--again``); the module
+    under test and its mutants stay as they were."""
+    fresh = copy.with_name(copy.name + ".fresh")
+    shutil.rmtree(fresh, ignore_errors=True)
+    _copy_tree(fresh, worktree=worktree)
+    shutil.rmtree(copy / "tests")
+    shutil.move(fresh / "tests", copy / "tests")
+    shutil.copy2(fresh / "pyproject.toml", copy / "pyproject.toml")
+    shutil.rmtree(fresh)
+
+
+def run_module(
+    module: str, *, max_children: int, worktree: bool, keep: bool, log, again: bool = False
+) -> dict:
     tests = MODULES[module]
     copy = _scratch(module)
-    if copy.exists():
-        shutil.rmtree(copy)
-    _copy_tree(copy, worktree=worktree)
-    _configure(copy, module, tests)
     sim = module.startswith("sim/")
-    if sim:
-        _unjit(copy / module)
-    # made before mutmut starts: a PYTHONPATH entry that does not exist at start-up is skipped for
-    # good by the import system, and the tests would then import the working tree's modules
-    (copy / "mutants").mkdir()
+    if again and (copy / "mutants" / (module + ".meta")).exists():
+        # mutmut re-collects the tests that changed and re-runs the mutants of the functions they reach
+        _refresh_tests(copy, worktree=worktree)
+        _configure(copy, module, tests)
+    else:
+        if copy.exists():
+            shutil.rmtree(copy)
+        _copy_tree(copy, worktree=worktree)
+        _configure(copy, module, tests)
+        if sim:
+            _unjit(copy / module)
+        # made before mutmut starts: a PYTHONPATH entry that does not exist at start-up is skipped for
+        # good by the import system, and the tests would then import the working tree's modules
+        (copy / "mutants").mkdir()
     env = dict(os.environ)
     # subprocesses a test starts import the mutated copy too (mutmut sets MUTANT_UNDER_TEST for them)
     env["PYTHONPATH"] = os.pathsep.join([str(copy / "mutants"), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
@@ -354,6 +375,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--keep", action="store_true", help="keep .mutation/<module>/ for mutmut browse")
     parser.add_argument("--json", type=Path, help="also write the results to this JSON file")
     parser.add_argument("--report", action="store_true", help="only re-read the runs kept by --keep")
+    parser.add_argument(
+        "--again",
+        action="store_true",
+        help="re-run a kept run with today's tests: only the mutants changed tests reach (implies --keep)",
+    )
     args = parser.parse_args(argv)
 
     if args.list:
@@ -376,7 +402,12 @@ def main(argv: list[str] | None = None) -> int:
             continue
         results.append(
             run_module(
-                module, max_children=args.max_children, worktree=args.worktree, keep=args.keep, log=sys.stdout
+                module,
+                max_children=args.max_children,
+                worktree=args.worktree,
+                keep=args.keep or args.again,
+                log=sys.stdout,
+                again=args.again,
             )
         )
     killed = sum(r["killed"] for r in results)

@@ -666,6 +666,7 @@ def test_limit_events_are_logged_and_speed_limits_are_not(tmp_path):
     n = 20
     q = np.zeros((n, len(JOINTS)))
     q[:, JOINT_INDEX["index_proximal_x"]] = 3.0  # beyond its 1.6 rad every cycle: a joint limit
+    q[:, JOINT_INDEX["ring_proximal_x"]] = 3.0  # and a second one
     q[::2, JOINT_INDEX["middle_proximal_x"]] = 1.5  # back and forth, faster than the speed limit
     targets = Targets("<test>", np.arange(n) * DT, q, ["close"] * n, list(JOINTS))
     driver, _, log = _rig(tmp_path, ReplaySource(targets, DT))
@@ -673,7 +674,10 @@ def test_limit_events_are_logged_and_speed_limits_are_not(tmp_path):
     log.close()
     rows = read_csv_log(tmp_path / "drive.csv")
     events = [e for e, p in zip(rows.column("event"), rows.column("phase"), strict=True) if p == "close"]
-    assert len(events) == n and all("index_proximal_x" in e for e in events)
+    assert len(events) == n
+    for e in events:
+        first, second = e.split("; ")
+        assert "index_proximal_x" in first and "ring_proximal_x" in second
     assert not any("middle_proximal_x" in e for e in events)  # speed limits are counted, not logged
     assert all("None" not in e for e in events)
     assert result.limit_events > n  # both kinds counted
