@@ -705,3 +705,69 @@ def test_read_failures_are_counted_over_the_run(tmp_path):
     result = driver.run()
     log.close()
     assert result.stopped_by == "end" and result.read_failures == 3
+
+
+# ---------------------------------------------------------------------- the start-up checks
+
+
+def _start_fails(tmp_path, hand, change):
+    """Run ``hand`` on mock buses after ``change(bus)``; returns the DriveFaultError and the bus."""
+    clock = ManualClock()
+    (name,) = hand.buses
+    bus = bus_for(hand, name, clock=clock)
+    change(bus)
+    log = DriveLogWriter(tmp_path / "drive.csv", hand.ids, {"test": True})
+    driver = Driver(
+        hand, {name: bus}, ReplaySource(_targets(), DT), log=log, clock=clock, sleep=clock.advance
+    )
+    with pytest.raises(DriveFaultError) as err:
+        driver.run()
+    log.close()
+    # nothing but torque off sent: no goal, no torque on
+    assert all(w.register == "torque_enable" and not any(w.values.values()) for w in bus.writes)
+    assert read_csv_log(tmp_path / "drive.csv").rows == []  # and no log rows: the run never started
+    return err.value
+
+
+def test_a_servo_that_does_not_answer_its_ping_is_named(tmp_path):
+    hand = load_hand("mock25").with_mock_buses()
+    err = _start_fails(tmp_path, hand, lambda bus: bus.silence(7))
+    assert str(err) == f"{hand.servo(7).describe()}: does not answer a ping on mock"
+    assert err.servo_id == 7 and err.joint == "index_distal_x"
+
+
+def test_a_servo_of_another_model_is_named_with_both_numbers(tmp_path):
+    from bridge.servo_models import get_model
+
+    hand = load_hand("mock25").with_mock_buses()
+
+    def other(bus):
+        bus.mock_servos[7].model = get_model("xm430-w350")
+
+    err = _start_fails(tmp_path, hand, other)
+    assert str(err) == (
+        f"{hand.servo(7).describe()}: answers as model number 1020, but the hand file says xl330-m288 (1200)"
+    )
+    assert err.servo_id == 7
+
+
+def test_a_model_without_a_public_number_asks_for_one(tmp_path):
+    from dataclasses import replace
+
+    from bridge.handfile import parse_hand
+
+    base = load_hand("tendon5")
+    hand = parse_hand(base.text.replace("model: sts3215", "model: sts3032"), "tendon5.yaml").with_mock_buses()
+    assert hand.servo(1).model.model_number is None
+
+    def answers(bus):
+        for s in bus.mock_servos.values():
+            s.model = replace(s.model, model_number=4242)  # what such a servo might answer
+
+    err = _start_fails(tmp_path, hand, answers)
+    assert str(err) == (
+        f"{hand.servo(1).describe()}: answers as model number 4242, but no public source gives the model "
+        "number of a sts3032; give it in the hand file's models: section "
+        "(sts3032: {like: sts3032, model_number: 4242}) once you know the servo is one"
+    )
+    assert err.servo_id == 1
