@@ -771,3 +771,52 @@ def test_a_model_without_a_public_number_asks_for_one(tmp_path):
         "(sts3032: {like: sts3032, model_number: 4242}) once you know the servo is one"
     )
     assert err.servo_id == 1
+
+
+# ---------------------------------------------------------------------- how the run ended
+
+
+class _Stalls(Hooked):
+    """A live stream that stalls after ``n`` targets (``stop_reason``)."""
+
+    def __init__(self, inner, n):
+        super().__init__(inner, lambda k: None)
+        self.n = n
+
+    def next(self):
+        if self.k >= self.n:
+            self.stop_reason = "no frame for 0.5 s"
+            return None
+        return super().next()
+
+
+def test_a_live_stream_that_stalls_ends_the_run_as_a_stream_stop(tmp_path):
+    driver, bus, log = _rig(tmp_path, _Stalls(ReplaySource(_targets(), DT), 5))
+    result = driver.run()
+    log.close()
+    assert result.stopped_by == "stream" and result.cycles == 5
+    assert result.warnings == ["no frame for 0.5 s"]
+    rows = read_csv_log(tmp_path / "drive.csv")
+    assert rows.column("phase")[-1] == "stop"
+    assert rows.column("event")[-1] == "stopped: no frame for 0.5 s; torque off"
+    assert not any(s.torque for s in bus.mock_servos.values())
+
+
+@pytest.mark.parametrize("wrapped", [False, True])
+def test_a_signal_is_reported_as_a_signal_stop(tmp_path, wrapped):
+    from bridge.guard import StopRequested
+
+    def hook(k):
+        if k == 3:
+            try:
+                raise StopRequested(15)
+            except StopRequested as stop:
+                if wrapped:  # as a C extension's callback surfaces it
+                    raise SystemError("callback failed") from stop
+                raise
+
+    driver, _, log = _rig(tmp_path, Hooked(ReplaySource(_targets(), DT), hook))
+    with pytest.raises(StopRequested):
+        driver.run()
+    log.close()
+    assert driver.result.stopped_by == "signal"
