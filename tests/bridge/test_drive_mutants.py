@@ -218,6 +218,32 @@ def test_a_log_write_that_fails_says_where_torque_is(tmp_path):
     assert err.value.__cause__ is None and err.value.__suppress_context__
     assert driver.result.stopped_by == "error"
     assert not any(s.torque for s in bus.mock_servos.values())
+    rows = read_csv_log(tmp_path / "drive.csv")  # the stop row still went in (only row 5 failed)
+    assert rows.column("event")[-1] == "error: disk full; torque off"
+
+
+def test_a_log_write_that_fails_names_the_servo_whose_torque_is_unconfirmed(tmp_path):
+    from sim.infra.errors import OutputError
+
+    driver, bus, log = _rig(tmp_path, ReplaySource(_targets(), DT))
+    calls = {"n": 0}
+    real = driver._write_log
+
+    def failing(record):
+        calls["n"] += 1
+        if calls["n"] == 5:
+            bus.silence(7)  # it will not acknowledge its torque off
+            raise OutputError("disk full")
+        real(record)
+
+    driver._write_log = failing
+    with pytest.raises(LogWriteError) as err:
+        driver.run()
+    log.close()
+    assert str(err.value) == (
+        "disk full; the run was stopped, torque could not be confirmed off on servos "
+        f"{driver.hand.servo(7).describe()}"
+    )
 
 
 # ---------------------------------------------------------------------- naming, reading, health
@@ -820,3 +846,70 @@ def test_a_signal_is_reported_as_a_signal_stop(tmp_path, wrapped):
         driver.run()
     log.close()
     assert driver.result.stopped_by == "signal"
+
+
+def _raises_at(k_raise, err):
+    def hook(k):
+        if k == k_raise:
+            raise err
+
+    return hook
+
+
+def test_a_bus_error_mid_run_is_a_fault_naming_the_servo(tmp_path):
+    source = Hooked(ReplaySource(_targets(), DT), _raises_at(5, BusError("no status packet", servo_id=7)))
+    driver, _, log = _rig(tmp_path, source)
+    with pytest.raises(DriveFaultError) as err:
+        driver.run()
+    log.close()
+    d7 = driver.hand.servo(7).describe()
+    assert str(err.value) == f"{d7}: no status packet"
+    assert err.value.servo_id == 7 and err.value.joint == "index_distal_x"
+    assert isinstance(err.value.__cause__, BusError)
+    assert driver.result.stopped_by == "fault"
+    assert (
+        read_csv_log(tmp_path / "drive.csv").column("event")[-1]
+        == f"fault: {d7}: no status packet; torque off"
+    )
+
+
+def test_a_bus_error_of_a_servo_the_hand_does_not_have_names_none(tmp_path):
+    source = Hooked(ReplaySource(_targets(), DT), _raises_at(5, BusError("stray reply", servo_id=200)))
+    driver, _, log = _rig(tmp_path, source)
+    with pytest.raises(DriveFaultError) as err:
+        driver.run()
+    log.close()
+    assert str(err.value) == "stray reply" and err.value.servo_id is None
+
+
+def test_another_bridge_error_mid_run_is_an_error_stop(tmp_path):
+    from bridge.errors import SafetyError
+
+    source = Hooked(ReplaySource(_targets(), DT), _raises_at(5, SafetyError("goal 9999 outside 0..4095")))
+    driver, _, log = _rig(tmp_path, source)
+    with pytest.raises(SafetyError):
+        driver.run()
+    log.close()
+    assert driver.result.stopped_by == "error"
+    assert (
+        read_csv_log(tmp_path / "drive.csv").column("event")[-1]
+        == "error: goal 9999 outside 0..4095; torque off"
+    )
+
+
+def test_driver_settings_are_checked_and_the_rate_sets_the_step():
+    with pytest.raises(ValueError) as err:
+        _unit_driver(config=DriveConfig(read_loads="sometimes"))
+    assert str(err.value) == "read_loads must be always, contact or never, got 'sometimes'"
+    for mode in ("always", "contact", "never"):
+        _unit_driver(config=DriveConfig(read_loads=mode))
+    assert _unit_driver(config=DriveConfig(rate_hz=50.0)).dt == pytest.approx(0.02)
+    assert _unit_driver().dt == DT  # the source's own
+
+
+def test_bus_for_gives_the_calibrated_ranges_and_the_retries():
+    hand = load_hand("tendon5").with_mock_buses()
+    bus = bus_for(hand, "hand")
+    assert bus.safe_ranges == {s.id: (s.calibration.min, s.calibration.max) for s in hand.servos}
+    assert bus.retries == 2
+    assert bus_for(hand, "hand", retries=0).retries == 0
