@@ -475,13 +475,13 @@ def test_the_start_pose_needs_every_servo_and_names_the_first_missing():
     driver = _unit_driver()
     bus = driver.buses["hand"]
     bus.open()
-    bus.silence(12)
     bus.silence(14)
+    bus.fail_reads(12, None, reason="checksum error")
     with pytest.raises(DriveFaultError) as err:
         driver._present_pose()
     assert err.value.servo_id == 12
     assert str(err.value) == (
-        f"{driver.hand.servo(12).describe()}: no present position at start-up (no reply (timeout))"
+        f"{driver.hand.servo(12).describe()}: no present position at start-up (checksum error)"
     )
 
 
@@ -701,9 +701,9 @@ def test_limit_events_are_logged_and_speed_limits_are_not(tmp_path):
     rows = read_csv_log(tmp_path / "drive.csv")
     events = [e for e, p in zip(rows.column("event"), rows.column("phase"), strict=True) if p == "close"]
     assert len(events) == n
+    clamped = "joint limit: asked 3 rad, applied 1.6 rad"
     for e in events:
-        first, second = e.split("; ")
-        assert "index_proximal_x" in first and "ring_proximal_x" in second
+        assert e == f"servo 4 (index_proximal_x): {clamped}; servo 12 (ring_proximal_x): {clamped}"
     assert not any("middle_proximal_x" in e for e in events)  # speed limits are counted, not logged
     assert all("None" not in e for e in events)
     assert result.limit_events > n  # both kinds counted
