@@ -598,8 +598,13 @@ class _Progress:
 
 
 def test_progress_counts_the_ramp_and_the_trajectory(tmp_path):
-    driver, _, log = _rig(tmp_path, ReplaySource(_targets(n=10), DT))
-    driver.progress = progress = _Progress()
+    hand = load_hand("mock25").with_mock_buses()
+    clock = ManualClock()
+    buses = {n: bus_for(hand, n, clock=clock) for n in hand.buses}
+    log = DriveLogWriter(tmp_path / "drive.csv", hand.ids, {"test": True})
+    progress = _Progress()
+    source = ReplaySource(_targets(n=10), DT)
+    driver = Driver(hand, buses, source, log=log, progress=progress, clock=clock, sleep=clock.advance)
     result = driver.run()
     log.close()
     total = result.ramp_cycles + 10
