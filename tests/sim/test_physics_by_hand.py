@@ -440,3 +440,26 @@ def test_euler_pass_divides_by_the_mass_not_the_step():
     integrate.euler_pass(vec(0, 0, 0), vec(1, 2, 3), vec(4, 8, -2), 4.0, 0.5, x_new, v_new)
     assert_allclose(x_new, [0.5, 1.0, 1.5], rtol=1e-15)
     assert_allclose(v_new, [1.5, 3.0, 2.75], rtol=1e-15)  # v + F·0.5/4
+
+
+def test_deeper_by_exactly_the_tolerance_is_not_deeper():
+    reach = _BASE[0]["reach"].copy()
+    reach[4] = 2e-6  # 2 µm reach, its centre 1 µm from the object's: 1 µm in, exactly (binary-exact)
+    p = par(reach=reach)
+    local = np.full((15, 3), FAR)
+    local[4] = [1e-6, 0.0, 0.0]
+    gap = np.full(15, 0.001)
+    assert not contact.deeper(p, local, np.zeros(3), gap)
+    local[4] = [0.5e-6, 0.0, 0.0]  # 1.5 µm in
+    assert contact.deeper(p, local, np.zeros(3), gap)
+
+
+def test_the_objects_own_force_counts_on_every_axis():
+    p = par(object_mass=0.25)
+    n = vec(2, 3, 6) / 7  # three different components
+    f_total, stored = _cancel(p, {3: n}, f_obj=-10 * n)
+    assert_allclose(stored, 10 * n, rtol=1e-12)
+    assert_allclose(f_total, 0.0, atol=1e-12)
+    # and the palm's force on every axis: 20 N along n at m_h 2 kg: 0.1 m/s into the object
+    p = par(palm_mass=2.0)
+    assert_allclose(_cancel(p, {0: n}, f_palm=20 * n)[1], 5 * n, rtol=1e-12)
