@@ -463,3 +463,34 @@ def test_the_objects_own_force_counts_on_every_axis():
     # and the palm's force on every axis: 20 N along n at m_h 2 kg: 0.1 m/s into the object
     p = par(palm_mass=2.0)
     assert_allclose(_cancel(p, {0: n}, f_palm=20 * n)[1], 5 * n, rtol=1e-12)
+
+
+def test_a_palm_moving_into_the_object_on_three_distinct_axes():
+    p = par()
+    n = vec(2, 3, 6) / 7
+    # the palm at 0.3 m/s along n into a resting object (m 0.5): 0.5·0.3/0.01 = 15 N along n
+    assert_allclose(_cancel(p, {5: n}, vp=0.3 * n)[1], 15 * n, rtol=1e-12)
+
+
+@pytest.mark.parametrize("vp", [(0.2, 0.0, 0.0), (0.0, 0.2, 0.0), (0.0, 0.0, 0.2)])
+def test_may_reach_takes_the_palm_speed_on_every_axis(vp):
+    p = par(speed_bound=0.1, eps=np.full(15, 0.004))
+    vo = vec(0.3, 0.4, 0.0)
+    # (0.5 + 0.2 + 0.1)·0.02 + 0.004 = 0.02 m
+    assert contact.may_reach(p, vec(*vp), vo, np.full(15, 0.0199))
+
+
+@pytest.mark.parametrize("widest", [0, 1, 14])
+def test_may_reach_takes_the_largest_epsilon_and_the_smallest_gap_of_all_spheres(widest):
+    eps = np.full(15, 0.0005)
+    eps[widest] = 0.004
+    p = par(speed_bound=0.1, eps=eps)
+    vo, vp = vec(0.3, 0.4, 0.0), vec(0.0, 0.0, 0.2)
+    gap = np.full(15, 1.0)
+    gap[widest] = 0.0199  # reached only with this sphere's epsilon (0.016 + 0.004)
+    assert contact.may_reach(p, vp, vo, gap)
+    eps[widest] = 0.0005
+    other = (widest + 1) % 15
+    eps[other] = 0.004  # the widest epsilon elsewhere still counts for the smallest gap
+    assert contact.may_reach(par(speed_bound=0.1, eps=eps), vp, vo, gap)
+    assert not contact.may_reach(par(speed_bound=0.1, eps=np.full(15, 0.0005)), vp, vo, gap)
