@@ -494,3 +494,26 @@ def test_may_reach_takes_the_largest_epsilon_and_the_smallest_gap_of_all_spheres
     eps[other] = 0.004  # the widest epsilon elsewhere still counts for the smallest gap
     assert contact.may_reach(par(speed_bound=0.1, eps=eps), vp, vo, gap)
     assert not contact.may_reach(par(speed_bound=0.1, eps=np.full(15, 0.0005)), vp, vo, gap)
+
+
+def test_a_gap_of_exactly_epsilon_is_not_a_contact():
+    reach, eps = _BASE[0]["reach"].copy(), _BASE[0]["eps"].copy()
+    reach[7], eps[7] = 0.5, 2.0**-11  # binary-exact: the gap below is exactly eps
+    p = par(reach=reach, eps=eps)
+    pos = np.full((16, 3), FAR)
+    pos[OBJECT_INDEX] = 0.0
+    pos[7] = [0.5 + 2.0**-11, 0.0, 0.0]
+    gap, col = np.full(15, np.nan), np.zeros(16, dtype=bool)
+    contact.contacts(p, pos, gap, col)
+    assert gap[7] == eps[7] and not col[7] and not col[OBJECT_INDEX]
+    pos[7, 0] = 0.5 + 2.0**-12  # inside eps
+    contact.contacts(p, pos, gap, col)
+    assert col[7] and col[OBJECT_INDEX]
+
+
+def test_may_reach_exactly_at_the_bound_is_not_reaching():
+    p = par(speed_bound=0.5, eps=np.zeros(15))
+    # 0.5 m/s · 2 · 0.01 s = 0.01 m exactly (binary-exact halvings of 0.02)
+    still = vec(0, 0, 0)
+    assert not contact.may_reach(p, still, still, np.full(15, 0.01))
+    assert contact.may_reach(p, still, still, np.full(15, 0.0099))
