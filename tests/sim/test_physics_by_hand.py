@@ -517,3 +517,80 @@ def test_may_reach_exactly_at_the_bound_is_not_reaching():
     still = vec(0, 0, 0)
     assert not contact.may_reach(p, still, still, np.full(15, 0.01))
     assert contact.may_reach(p, still, still, np.full(15, 0.0099))
+
+
+# ---------------------------------------------------------------------- every axis on its own
+# (vectors with three different components: a swapped index cannot give the same numbers)
+M = vec(2, 3, 6) / 7
+
+
+def test_approach_with_aim_uses_the_whole_facing():
+    p = par(palm_mass=2.0, rotation_paper=False)
+    forward = vec(6, 2, 3) / 7
+    # d = 0.5·m along m = (2, 3, 6)/7; cos = forward·m = (12 + 6 + 18)/49 = 36/49; speed 0.25·36/49;
+    # F = m_h · speed · m / dt = 2 · 0.25 · (36/49) / 0.01 · m = 50·36/49 · m
+    out = _approach(p, forward=forward, obj=0.5 * M)
+    assert_allclose(out, 50 * 36 / 49 * M, rtol=1e-12)
+
+
+def test_auto_lift_takes_the_weight_at_a_weak_gravity():
+    p = par(gravity_y=-0.5, palm_mass=1.0, lift_force=12.0)
+    # 0.25 N felt at g = 0.5 m/s² is m_est = 0.5 kg: 0.25 + (1 + 0.5)·2 = 3.25 N
+    force, lifted = forces.auto_lift(p, 0.25, False, 0.002)
+    assert force == pytest.approx(3.25, rel=1e-12) and lifted
+
+
+def test_the_arm_force_cap_below_one_newton():
+    p = par(palm_mass=2.0, lift_force=0.5)
+    out = np.full(3, np.nan)
+    # 0.04 mm short along x: 0.0004 m/s, 2·0.0004/0.01 = 0.08 N: under the 0.5 N cap, kept
+    forces.carry_force(p, vec(0.00004, 0, 0), vec(0, 0, 0), vec(0, 0, 0), False, vec(0, 0, 0), out)
+    assert_allclose(out, [0.08, 0.0, 0.0], rtol=1e-9)
+    # 0.4 mm short: 0.004 m/s, 0.8 N asked, capped at 0.5 N
+    forces.carry_force(p, vec(0.0004, 0, 0), vec(0, 0, 0), vec(0, 0, 0), False, vec(0, 0, 0), out)
+    assert_allclose(out, [0.5, 0.0, 0.0], rtol=1e-9)
+
+
+def test_carry_at_its_top_speed_in_three_dimensions():
+    p = par(palm_mass=2.0, lift_force=1000.0)
+    out = np.full(3, np.nan)
+    # 0.1 m away along m: 1 m/s asked, 0.2 m/s allowed: F = 2·0.2·m/0.01 = 40·m
+    forces.carry_force(p, 0.1 * M, vec(0, 0, 0), vec(0, 0, 0), False, vec(0, 0, 0), out)
+    assert_allclose(out, 40 * M, rtol=1e-12)
+
+
+def test_follow_at_the_track_speed_in_three_dimensions():
+    p = par(palm_mass=2.0, lift_force=1000.0, track_speed=0.5)
+    out = np.full(3, np.nan)
+    # 0.1 m away along m, no earlier frame: 1 m/s asked, 0.5 allowed: F = 2·0.5·m/0.01 = 100·m
+    forces.follow_force(p, 0.1 * M, np.full(3, np.nan), vec(0, 0, 0), vec(0, 0, 0), False, vec(0, 0, 0), out)
+    assert_allclose(out, 100 * M, rtol=1e-12)
+
+
+def test_normal_and_next_gap_on_three_distinct_axes():
+    p = par()
+    pos = np.full((16, 3), FAR)
+    pos[OBJECT_INDEX] = [0.4, 0.5, 0.6]
+    pos[2] = pos[OBJECT_INDEX] - 0.3 * M
+    gap = np.zeros(15)
+    gap[2] = 0.002
+    vp, vo = vec(0.3, -0.1, 0.05), vec(0.1, 0.2, -0.3)
+    n0, n1, n2, g = forces.normal_and_next_gap(p, pos, gap, 2, vp, vo)
+    assert_allclose([n0, n1, n2], M, rtol=1e-14)
+    # (vo − vp)·m = (−0.2·2 + 0.3·3 − 0.35·6)/7 = −1.6/7 m/s, for 0.01 s
+    assert_allclose(g, 0.002 - 1.6 / 7 * 0.01, rtol=1e-12)
+
+
+def test_hand_stop_on_three_distinct_axes():
+    p = par(palm_mass=2.0)
+    pos = np.full((16, 3), FAR)
+    pos[OBJECT_INDEX] = [0.1, 0.2, 0.3]
+    pos[0] = pos[OBJECT_INDEX] - p.reach[0] * M
+    gaps = np.linalg.norm(pos[:15] - pos[OBJECT_INDEX], axis=1) - p.reach
+    gaps[0] = 0.0
+    # the palm's next velocity vp + F·dt/m_h = (0.1, 0.2, 0.3) + (2, −4, 6)·0.005 = (0.11, 0.18, 0.33),
+    # the object's (0.05, −0.1, 0.02): the approach (0.06, 0.28, 0.31)·m = (0.12 + 0.84 + 1.86)/7
+    # = 2.82/7 m/s, all of it removed: F −= 2·(2.82/7)/0.01 · m
+    f = vec(2, -4, 6)
+    forces.hand_stop(p, pos, gaps, vec(0.1, 0.2, 0.3), vec(0.05, -0.1, 0.02), f)
+    assert_allclose(f, vec(2, -4, 6) - 200 * 2.82 / 7 * M, rtol=1e-12)
