@@ -96,6 +96,9 @@ MODULES: dict[str, tuple[str, ...]] = {
     "bridge/buses/feetech.py": _BUS_TESTS,
     "bridge/drive.py": _DRIVE_TESTS,
     "bridge/guard.py": (*_GUARD_TESTS, "tests/bridge/test_drive.py"),
+    # closing on contact by load, and servo health: part of the drive loop's safety path
+    "bridge/holds.py": ("tests/bridge/test_holds.py", "tests/bridge/test_drive_mutants.py"),
+    "bridge/health.py": ("tests/bridge/test_handfile_health.py",),
     "bridge/handfile.py": (
         "tests/bridge/test_handfile.py",
         "tests/bridge/test_handfile_sim.py",

@@ -20,6 +20,7 @@ from bridge.drive import (
 from bridge.drivelog import DriveLogWriter, Targets
 from bridge.errors import BusError, LogWriteError, PortError
 from bridge.handfile import load_hand
+from bridge.holds import SQUEEZE_RAD
 from bridge.sources import ReplaySource, Target, TargetSource
 from sim.infra.csvlog import read_csv_log
 from sim.names import JOINT_INDEX, JOINTS
@@ -365,13 +366,15 @@ def _q(**joints):
 def test_a_load_at_the_threshold_holds_the_flexion_joints_only():
     driver = _unit_driver()
     q = _q(index_proximal_x=0.4, index_proximal_y=0.1)
-    event = driver._contact_holds({11: _reading(300)}, q)
-    assert driver._hold == {"index_proximal_x": 0.4}  # the spread joint goes on
+    events = driver.holds.update({}, {11: _reading(300)}, q)  # no position read: held where commanded
+    assert list(driver.holds.holds) == ["index_proximal_x"]  # the spread joint goes on
+    hold = driver.holds.holds["index_proximal_x"]
+    assert (hold.servo_id, hold.at, hold.goal) == (11, 0.4, pytest.approx(0.4 + SQUEEZE_RAD))
     d11 = driver.hand.servo(11).describe()
-    assert event == f"contact: {d11} load 300 >= 300, index_proximal_x holds at 0.4000 rad"
+    assert events == [f"contact: {d11} load 300 >= 300, index_proximal_x holds at 0.4000 rad"]
     # held once: a later, larger load does not move the hold or repeat the event
-    assert driver._contact_holds({11: _reading(-900), 12: _reading(-900)}, _q(index_proximal_x=0.9)) == ""
-    assert driver._hold == {"index_proximal_x": 0.4}
+    assert driver.holds.update({}, {11: _reading(-900), 12: _reading(-900)}, _q(index_proximal_x=0.9)) == []
+    assert driver.holds.holds["index_proximal_x"].at == 0.4
 
 
 def test_contact_looks_at_every_servo_past_one_below_its_threshold_or_unread():
@@ -385,33 +388,39 @@ def test_contact_looks_at_every_servo_past_one_below_its_threshold_or_unread():
         16: _reading(900),  # not this servo's threshold (none)
         17: _reading(301),
     }
-    event = driver._contact_holds(loads, q)
-    assert driver._hold == {"ring_proximal_x": 0.6, "thumb_proximal_x": 0.7}
+    events = driver.holds.update({}, loads, q)
+    assert {j: h.at for j, h in driver.holds.holds.items()} == {
+        "ring_proximal_x": 0.6,
+        "thumb_proximal_x": 0.7,
+    }
     d15, d17 = driver.hand.servo(15).describe(), driver.hand.servo(17).describe()
-    assert event == (
-        f"contact: {d15} load -300 >= 300, ring_proximal_x holds at 0.6000 rad; "
-        f"contact: {d17} load 301 >= 300, thumb_proximal_x holds at 0.7000 rad"
-    )
+    assert events == [
+        f"contact: {d15} load -300 >= 300, ring_proximal_x holds at 0.6000 rad",
+        f"contact: {d17} load 301 >= 300, thumb_proximal_x holds at 0.7000 rad",
+    ]
 
 
 def test_a_failed_load_read_never_holds_even_with_a_value():
     driver = _unit_driver()
     failed = _reading(900, ok=False)  # a value that is not fresh is not a load
-    assert driver._contact_holds({11: failed, 12: _reading(None)}, _q(index_proximal_x=0.4)) == ""
-    assert driver._hold == {}
+    assert driver.holds.update({}, {11: failed, 12: _reading(None)}, _q(index_proximal_x=0.4)) == []
+    assert driver.holds.holds == {}
 
 
-def test_holds_cap_closing_and_leave_opening_and_unknown_joints_alone():
+def test_holds_press_closing_and_leave_opening_and_unknown_joints_alone():
+    from bridge.holds import Hold
+
     driver = _unit_driver()
     q = _q(index_proximal_x=0.8, middle_proximal_x=0.2)
-    assert driver._apply_holds(q) is q  # nothing held: the same array
-    driver._hold = {"index_proximal_x": 0.5, "middle_proximal_x": 0.3}
-    out = driver._apply_holds(q)
-    assert out[JOINT_INDEX["index_proximal_x"]] == 0.5  # may not close past the hold
-    assert out[JOINT_INDEX["middle_proximal_x"]] == 0.2  # opening is free
+    assert driver.holds.apply(q) is q  # nothing held: the same array
+    driver.holds.holds = {"index_proximal_x": Hold(11, 0.55, 0.5), "middle_proximal_x": Hold(13, 0.35, 0.3)}
+    out = driver.holds.apply(q)
+    assert out[JOINT_INDEX["index_proximal_x"]] == 0.55  # the hold's goal, not the target
+    assert out[JOINT_INDEX["middle_proximal_x"]] == 0.2  # opening is free, and ends that hold
+    assert list(driver.holds.holds) == ["index_proximal_x"]
     assert q[JOINT_INDEX["index_proximal_x"]] == 0.8  # the target itself is not changed
     q[JOINT_INDEX["index_proximal_x"]] = np.nan
-    assert np.isnan(driver._apply_holds(q)[JOINT_INDEX["index_proximal_x"]])  # no target stays none
+    assert np.isnan(driver.holds.apply(q)[JOINT_INDEX["index_proximal_x"]])  # no target stays none
 
 
 def test_the_stop_row_is_timed_from_the_runs_start(tmp_path):
@@ -652,7 +661,9 @@ def test_ramp_and_trajectory_rows_are_timed_from_the_start_in_milliseconds(tmp_p
     for ms in (float(x) for x in rows.column("cycle_ms")):
         assert 1.0 <= ms < 100.0 and abs(ms - round(ms)) < 1e-6  # whole clock ticks, in ms
     logged = [float(x) for x, p in zip(rows.column("cycle_ms"), phases, strict=True) if p == "close"]
-    assert result.cycle_ms == pytest.approx(logged, abs=1e-6)
+    stats = result.cycle_ms
+    assert stats.count == len(logged) and (stats.min, stats.max) == pytest.approx((min(logged), max(logged)))
+    assert stats.mean == pytest.approx(sum(logged) / len(logged), abs=1e-6)
 
 
 def test_a_warning_during_the_ramp_is_in_its_row(tmp_path):
@@ -718,7 +729,7 @@ def test_limit_events_are_logged_and_speed_limits_are_not(tmp_path):
 def test_contact_holds_are_looked_for_while_closing_lifting_and_carrying(tmp_path, phase):
     driver, _, log = _rig(tmp_path, ReplaySource(_targets(n=4, phase=phase), DT))
     calls = []
-    driver._contact_holds = lambda loads, q: calls.append(q) or ""
+    driver.holds.update = lambda positions, loads, q: calls.append(q) or []
     driver.run()
     log.close()
     assert len(calls) == (4 if phase in ("close", "lift", "carry") else 0)
