@@ -46,23 +46,24 @@ def test_health_is_read_every_n_cycles_and_logged(tmp_path):
 
 
 def test_a_servo_that_heats_past_max_temperature_stops_the_run_naming_it(tmp_path, capsys):
-    hand_arg, hand = _hand(tmp_path, "{every: 10, max_temperature: 53}")
+    hand_arg, hand = _hand(tmp_path, "{every: 10, max_temperature: 51}")
     log = tmp_path / "heat.csv"
-    with Emulator.from_hand(hand, faults="heat=4@60") as emu:
+    # the heat-up starts after the start-up's packets; 1 °C takes 0.05 s, the run lasts a few seconds
+    with Emulator.from_hand(hand, faults="heat=4@120") as emu:
         emu.servo(4).set_reg("present_temperature", 50)
-        code = _drive(hand_arg, emu.port, log)
+        code = _drive(hand_arg, emu.port, log, "--set", "duration=20")
         err = capsys.readouterr().err
         assert not any(s.torque for s in emu.servos)
         assert emu.violations == []
     assert code == 3
     (line,) = err.splitlines()
     assert line.startswith("graspbridge: error: servo 4 (middle_proximal_x)")
-    assert "temperature" in line and "> health.max_temperature 53 °C" in line
+    assert "temperature" in line and "> health.max_temperature 51 °C" in line
     rows = read_csv_log(log)
     assert rows.column("phase")[-1] == "stop" and rows.column("event")[-1].endswith("; torque off")
     logged = [int(v) for v in rows.column("temp.4") if v != ""]
-    assert logged[0] == 50 and all(v <= 53 for v in logged)  # it rose; the read past the limit stopped it
-    assert int(line.split("temperature ")[1].split(" ")[0]) > 53
+    assert logged[0] == 50 and all(v <= 51 for v in logged)  # it rose; the read past the limit stopped it
+    assert int(line.split("temperature ")[1].split(" ")[0]) > 51
 
 
 @pytest.mark.parametrize(
