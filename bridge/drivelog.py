@@ -177,49 +177,11 @@ def read_targets(
     """Joint targets from a drive log or a simulation trajectory (``sim.motion.jointcsv``, whose checks
     it applies) -- CSV, or by its suffix an MCAP file or a ROS 2 bag (``bridge.formats.jointstates``:
     JointState messages, by joint name); every problem is a LogFormatError naming file:line."""
-    from .formats.gzlog import is_gzip
     from .formats.jointstates import is_joint_state_file, read_joint_states
 
     try:
         if is_joint_state_file(path):
             return read_joint_states(path, known_joints, needed_joints)
-        if is_gzip(path):
-            return _gzip_targets(path, known_joints, needed_joints)
-        return read_joint_csv(path, known_joints, needed_joints)
+        return read_joint_csv(path, known_joints, needed_joints)  # a .csv.gz too (sim.infra.csvlog)
     except ConfigError as err:
         raise LogFormatError(str(err)) from err
-
-
-def _gzip_targets(path: str | Path, known_joints: Sequence[str], needed_joints: Sequence[str]) -> Targets:
-    """``sim.motion.jointcsv.read_joint_csv`` on a gzipped log (``bridge.formats.gzlog.read_log``):
-    the same columns, the same checks (its ``check_joint_names`` and ``checked_targets``), the
-    ``stop`` rows skipped. (``read_joint_csv`` reads plain files only; it is mirrored here until
-    ``sim.infra.csvlog`` reads .gz itself.)"""
-    import math
-
-    import numpy as np
-
-    from sim.motion.jointcsv import check_joint_names, checked_targets
-
-    from .formats.gzlog import read_log
-
-    log = read_log(path, required=["t"])
-    if any(c.startswith("q.") for c in log.columns):  # a drive log
-        names = {c[2:]: c for c in log.columns if c.startswith("q.")}
-    else:  # a simulation trajectory: joints are bare names; particle columns have dots
-        names = {c: c for c in log.columns if "." not in c and c not in ("t", "phase")}
-    check_joint_names(path, names, known_joints, needed_joints, where=f"{path}:1")
-    lines = list(range(2, len(log.rows) + 2))
-    if "phase" in log.columns:  # the stop row of an interrupted drive carries no targets
-        at = log.columns.index("phase")
-        kept = [(n, r) for n, r in zip(lines, log.rows, strict=True) if r[at] != "stop"]
-        lines, log.rows = [n for n, _ in kept], [r for _, r in kept]
-    if not log.rows:
-        raise ConfigError("the log has no rows with targets", where=str(path))
-    t = np.array(log.floats("t"))
-    q = np.full((len(log.rows), len(JOINTS)), math.nan)
-    for j, col in names.items():
-        q[:, JOINTS.index(j)] = log.floats(col)
-    phases = log.column("phase") if "phase" in log.columns else [""] * len(log.rows)
-    where = [f"{path}:{n}" for n in lines]
-    return checked_targets(path, t, q, phases, names, needed_joints, where, log.warnings)

@@ -8,11 +8,12 @@ header, cells and sidecar), inside a gzip stream (RFC 1952) written by ``gzip.Gz
 ``Z_SYNC_FLUSH`` (zlib's manual: all output so far is emitted and aligned on a byte boundary, so
 a decompressor gets every byte written), and the file is flushed to the OS. A run killed with
 SIGKILL therefore leaves a gzip member without its trailer (CRC and length) whose deflate data
-ends at the last flushed row, or inside the row being written. ``read_log`` decompresses what is
-there with ``zlib.decompressobj`` (which, unlike ``gzip.open``, hands over the data of a stream
-that ends early), says so in a warning, and parses it as a CSV log: a cut last row is dropped
-with the CSV reader's own warning. Each flush costs a few bytes; measured on drive logs the
-file is still about 20x smaller than the CSV.
+ends at the last flushed row, or inside the row being written. ``sim.infra.csvlog.read_csv_log``
+reads any ``.gz`` log (replay, plot, render, ``--motion``): it decompresses what is there with
+``zlib.decompressobj`` (which, unlike ``gzip.open``, hands over the data of a stream that ends
+early), says so in a warning, and parses it as a CSV log: a cut last row is dropped with the CSV
+reader's own warning. Each flush costs a few bytes; measured on drive logs the file is still
+about 20x smaller than the CSV.
 
 The rules of the CSV logs hold: the path is checked when the writer is made (before anything
 runs or moves), the file and its sidecar (``FILE.csv.gz.meta.json``, as
@@ -30,16 +31,15 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from sim.infra.csvlog import CsvLog, cell_text, read_csv_log, sidecar_path, write_json_atomic
-from sim.infra.errors import ConfigError, OutputError
+from sim.infra.csvlog import cell_text, sidecar_path, write_json_atomic
+from sim.infra.errors import OutputError
 from sim.infra.paths import check_output, open_output
 from sim.trajectory import TrajectoryLog
 
-__all__ = ["GzipCsvLogWriter", "GzipTrajectoryLog", "is_gzip", "read_log"]
+__all__ = ["GzipCsvLogWriter", "GzipTrajectoryLog", "is_gzip"]
 
 SUFFIX = ".gz"
 LEVEL = 6  # gzip's default: about 20x on drive logs at some 30 us a row
-MAX_TEXT = 4 << 30  # a log that decompresses to more than this is refused (4 GiB)
 
 
 def is_gzip(path: str | Path) -> bool:
@@ -180,63 +180,3 @@ class GzipTrajectoryLog(TrajectoryLog):
     """``simulate --log FILE.csv.gz``: the trajectory log, gzipped as it goes."""
 
     writer_class = GzipCsvLogWriter
-
-
-def read_log(path: str | Path, required: Iterable[str] = ()) -> CsvLog:
-    """A CSV log, or a gzipped one by its suffix (``sim.infra.csvlog.read_csv_log``'s rules and
-    errors). A compressed stream that ends early -- a run that was killed -- is read up to its end
-    with a warning; a file that is not gzip at all, or is corrupt inside, is a ConfigError."""
-    if not is_gzip(path):
-        return read_csv_log(path, required)
-    from sim.infra.csvlog import _parse_rows  # the CSV reader's own parser, on the text inflated here
-
-    path = Path(path)
-    text, warnings = _inflate(path)
-    nul = text.find("\x00")
-    if nul >= 0:
-        line = text.count("\n", 0, nul) + 1
-        raise ConfigError("contains a NUL byte: this is not a CSV log", where=f"{path}:{line}")
-    lines = text.splitlines(keepends=True)
-    if not lines:
-        raise ConfigError("empty log (no header)", where=str(path))
-    try:
-        log = _parse_rows(path, text, lines, required)
-    except csv.Error as err:
-        raise ConfigError(f"not a readable CSV log: {err}", where=str(path)) from None
-    log.warnings[:0] = warnings
-    return log
-
-
-def _inflate(path: Path) -> tuple[str, list[str]]:
-    """The text of a gzipped log, and a warning if its stream was cut short."""
-    try:
-        data = path.read_bytes()
-    except OSError as err:
-        raise ConfigError(f"cannot read log: {err.strerror or err}", where=str(path)) from err
-    if not data.startswith(b"\x1f\x8b"):
-        raise ConfigError("not a gzip file (a .gz log starts with the bytes 1f 8b)", where=str(path))
-    inflate = zlib.decompressobj(16 + zlib.MAX_WBITS)  # 16+: a gzip header and trailer
-    try:
-        out = inflate.decompress(data, MAX_TEXT)
-    except zlib.error as err:
-        raise ConfigError(f"corrupt gzip data ({err})", where=str(path)) from None
-    if inflate.unconsumed_tail:
-        raise ConfigError(f"decompresses to more than {MAX_TEXT >> 30} GiB: not read", where=str(path))
-    warnings = []
-    if not inflate.eof:
-        warnings.append(f"{path}: the compressed stream ends early (the run was cut short); read to its end")
-        cut = out.rfind(b"\n") + 1  # a multi-byte character may be cut in the last, incomplete line
-        text = _decode(path, out[:cut]) + out[cut:].decode("utf-8", errors="replace")
-    else:
-        text = _decode(path, out)
-    return text, warnings
-
-
-def _decode(path: Path, data: bytes) -> str:
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as err:
-        line = data.count(b"\n", 0, err.start) + 1
-        raise ConfigError(
-            f"not UTF-8 text (byte 0x{data[err.start]:02x} cannot be decoded)", where=f"{path}:{line}"
-        ) from None

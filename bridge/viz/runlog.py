@@ -23,11 +23,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from sim.infra.csvlog import CsvLog, sidecar_path
+from sim.infra.csvlog import CsvLog, read_csv_log, sidecar_path
 from sim.infra.errors import ConfigError
 from sim.names import JOINTS, OBJECT_INDEX, PARTICLES, PHASES
-
-from ..formats.gzlog import read_log
 
 SIMULATION, DRIVE = "simulation", "drive"
 OBJECT_NOT_LOGGED = "object at its start position (a drive log does not record it)"
@@ -74,7 +72,7 @@ def read_run(path: str | Path, *, place_hand: bool = True) -> Run:
 
     Without ``place_hand`` a drive log's spheres are not placed (``pos`` and ``radius`` are NaN): what
     a plot over time needs, and it needs no scenario."""
-    log = read_log(path, required=("t", "phase"))
+    log = read_csv_log(path, required=("t", "phase"))
     kind = log_kind(log)
     if not log.rows:
         raise ConfigError("the log has no rows", where=str(log.path))

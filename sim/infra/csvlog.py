@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import zlib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -218,23 +219,24 @@ class CsvLog:
 
 
 def read_csv_log(path: str | Path, required: Iterable[str] = ()) -> CsvLog:
-    """Read a log written by ``CsvLogWriter``.
+    """Read a log written by ``CsvLogWriter`` -- or, by its ``.gz`` suffix, a gzipped one
+    (``bridge.formats.gzlog``).
 
-    A last line cut short (a killed run) is dropped with a warning; any other row with the wrong
-    number of cells, or a missing required column, is a ConfigError naming file:line.
+    A last line cut short (a killed run) is dropped with a warning, as is the rest of a compressed
+    stream that ends early; any other row with the wrong number of cells, or a missing required
+    column, is a ConfigError naming file:line, and so is a ``.gz`` file that is not gzip or is
+    corrupt inside.
     """
     path = Path(path)
     try:
         raw = path.read_bytes()
     except OSError as err:
         raise ConfigError(f"cannot read log: {err.strerror or err}", where=str(path)) from err
-    try:
-        text = raw.decode("utf-8-sig")  # a byte-order mark (a spreadsheet's export) is dropped
-    except UnicodeDecodeError as err:
-        line = raw.count(b"\n", 0, err.start) + 1
-        raise ConfigError(
-            f"not UTF-8 text (byte 0x{raw[err.start]:02x} cannot be decoded)", where=f"{path}:{line}"
-        ) from None
+    warnings: list[str] = []
+    if path.suffix.lower() == GZIP_SUFFIX:
+        text, warnings = _inflate(path, raw)
+    else:
+        text = _decode(path, raw)
     nul = text.find("\x00")
     if nul >= 0:
         line = text.count("\n", 0, nul) + 1
@@ -243,9 +245,44 @@ def read_csv_log(path: str | Path, required: Iterable[str] = ()) -> CsvLog:
     if not lines:
         raise ConfigError("empty log (no header)", where=str(path))
     try:
-        return _parse_rows(path, text, lines, required)
+        log = _parse_rows(path, text, lines, required)
     except csv.Error as err:
         raise ConfigError(f"not a readable CSV log: {err}", where=str(path)) from None
+    log.warnings[:0] = warnings
+    return log
+
+
+GZIP_SUFFIX = ".gz"
+MAX_INFLATED = 4 << 30  # a gzipped log that decompresses to more than this is refused (4 GiB)
+
+
+def _decode(path: Path, data: bytes) -> str:
+    try:
+        return data.decode("utf-8-sig")  # a byte-order mark (a spreadsheet's export) is dropped
+    except UnicodeDecodeError as err:
+        line = data.count(b"\n", 0, err.start) + 1
+        raise ConfigError(
+            f"not UTF-8 text (byte 0x{data[err.start]:02x} cannot be decoded)", where=f"{path}:{line}"
+        ) from None
+
+
+def _inflate(path: Path, data: bytes) -> tuple[str, list[str]]:
+    """The text of a gzipped log, and a warning if its stream was cut short (a killed run: read to
+    where it ends)."""
+    if not data.startswith(b"\x1f\x8b"):
+        raise ConfigError("not a gzip file (a .gz log starts with the bytes 1f 8b)", where=str(path))
+    inflate = zlib.decompressobj(16 + zlib.MAX_WBITS)  # 16+: a gzip header and trailer
+    try:
+        out = inflate.decompress(data, MAX_INFLATED)
+    except zlib.error as err:
+        raise ConfigError(f"corrupt gzip data ({err})", where=str(path)) from None
+    if inflate.unconsumed_tail:
+        raise ConfigError(f"decompresses to more than {MAX_INFLATED >> 30} GiB: not read", where=str(path))
+    if inflate.eof:
+        return _decode(path, out), []
+    cut = out.rfind(b"\n") + 1  # a multi-byte character may be cut in the last, incomplete line
+    text = _decode(path, out[:cut]) + out[cut:].decode("utf-8", errors="replace")
+    return text, [f"{path}: the compressed stream ends early (the run was cut short); read to its end"]
 
 
 def _parse_rows(path: Path, text: str, lines: list[str], required: Iterable[str]) -> CsvLog:

@@ -67,9 +67,11 @@ def motion_path(scenario) -> Path:
 
 def motion_format(path: Path, declared: str) -> str:
     """``joints``, ``landmarks`` or ``bvh``: as declared, or from the suffix (a ``.csv`` is landmarks
-    when its header has ``x0``, else joints)."""
+    when its header has ``x0``, else joints; a ``.csv.gz`` is a gzipped joint log)."""
     if declared != "auto":
         return declared
+    if path.name.lower().endswith(".csv.gz"):
+        return "joints"
     suffix = path.suffix.lower()
     if suffix in LANDMARK_SUFFIXES:
         return "landmarks"

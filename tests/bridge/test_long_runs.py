@@ -20,7 +20,7 @@ import pytest
 
 from bridge.buses.mock import ManualClock, MockBus
 from bridge.drivelog import CycleRecord, DriveLogWriter, read_targets
-from bridge.formats.gzlog import GzipCsvLogWriter, read_log
+from bridge.formats.gzlog import GzipCsvLogWriter
 from bridge.handfile import load_hand
 from bridge.jointmap import JointMap
 from bridge.runstats import RunningStats
@@ -105,7 +105,7 @@ def test_a_gzipped_log_holds_exactly_the_csv_log(tmp_path):
             a.write(_record(0.01 * k, event="clamp" if k == 7 else ""))
             b.write(_record(0.01 * k, event="clamp" if k == 7 else ""))
     assert gzip.decompress(packed.read_bytes()) == plain.read_bytes()
-    got, want = read_log(packed), read_csv_log(plain)
+    got, want = read_csv_log(packed), read_csv_log(plain)
     assert (got.columns, got.rows, got.warnings) == (want.columns, want.rows, [])
     assert got.meta["rows"] == 50 and got.meta["compression"] == "gzip"
     assert (tmp_path / "a.csv.gz.meta.json").is_file()
@@ -125,13 +125,13 @@ def test_a_gzipped_log_cut_anywhere_reads_back_up_to_its_last_complete_row(tmp_p
         part = tmp_path / f"cut{cut}.csv.gz"
         part.write_bytes(data[:cut])
         try:
-            log = read_log(part)
+            log = read_csv_log(part)
         except ConfigError as err:  # cut before the CSV header's first line ends
             assert "empty log" in str(err)
             continue
         assert any("ends early" in w for w in log.warnings)
         assert all(len(r) == len(log.columns) for r in log.rows)
-        full_rows = read_log(full).rows
+        full_rows = read_csv_log(full).rows
         assert log.rows == full_rows[: len(log.rows)]  # a prefix: complete rows only
         rows_seen.append(len(log.rows))
     assert rows_seen == sorted(rows_seen) and rows_seen[-1] >= 29
@@ -141,11 +141,11 @@ def test_a_file_that_is_not_gzip_is_one_error(tmp_path):
     bad = tmp_path / "bad.csv.gz"
     bad.write_text("t,phase\n0,close\n")
     with pytest.raises(ConfigError, match="not a gzip file"):
-        read_log(bad)
+        read_csv_log(bad)
     corrupt = tmp_path / "corrupt.csv.gz"
     corrupt.write_bytes(gzip.compress(b"t,phase\n" * 100)[:20] + b"\xff" * 50)
     with pytest.raises(ConfigError, match="corrupt gzip data"):
-        read_log(corrupt)
+        read_csv_log(corrupt)
 
 
 def _inflated_rows(path: Path) -> int:
@@ -173,7 +173,7 @@ def test_a_dry_run_killed_with_sigkill_leaves_a_gzipped_log_that_replays(tmp_pat
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == -signal.SIGKILL
-    got = read_log(log)
+    got = read_csv_log(log)
     assert len(got.rows) >= 150 and any("ends early" in w for w in got.warnings)
     assert all(len(r) == len(got.columns) for r in got.rows)
     ts = [float(r[0]) for r in got.rows]
@@ -321,3 +321,16 @@ def test_the_progress_line_shows_elapsed_rate_and_memory():
     assert mb is not None and 1 < mb < 100_000
     if os.path.exists("/proc/self/statm"):
         assert f"RSS {mb:6.1f}"[:9] in text  # about the same figure, read a moment before
+
+
+def test_a_gzipped_joint_log_drives_the_simulation_as_a_recording(tmp_path):
+    """``--motion FILE.csv.gz``: the one CSV reader reads a gzipped log (sim.infra.csvlog)."""
+    from sim.infra.paths import config_dir
+    from sim.run import simulate
+    from sim.scenario import load_scenario
+
+    packed = tmp_path / "grasp.csv.gz"
+    packed.write_bytes(gzip.compress((config_dir() / "motion" / "grasp_joints.csv").read_bytes()))
+    plain = simulate(load_scenario("default", ["motion.file=grasp_joints.csv"])).metrics[0]
+    gz = simulate(load_scenario("default", [f"motion.file={packed}"])).metrics[0]
+    assert gz.passed and gz == plain
