@@ -207,14 +207,24 @@ class Driver:
             fault = positions[sid].fault or (loads.get(sid).fault if loads.get(sid) else None)
             if not fault:
                 continue
-            if self.config.on_fault == "stop":
-                raise self._fault(f"reports a hardware fault: {fault}", sid)
-            if (sid, fault) not in self._warned:
-                self._warned.add((sid, fault))
-                msg = f"{self.hand.servo(sid).describe()}: hardware fault {fault} (continuing: on_fault=warn)"
-                self.result.warnings.append(msg)
-                events.append(msg)
-        return "; ".join(events)
+            events.append(
+                self._stop_or_warn(
+                    sid, f"reports a hardware fault: {fault}", f"hardware fault {fault}", fault
+                )
+            )
+        return "; ".join(e for e in events if e)
+
+    def _stop_or_warn(self, sid: int, stop: str, warn: str, kind: str) -> str:
+        """A servo's fault: stop (``on_fault="stop"``: DriveFaultError ``stop``), or the warning event
+        ``warn``, once per servo and ``kind`` ("" after the first)."""
+        if self.config.on_fault == "stop":
+            raise self._fault(stop, sid)
+        if (sid, kind) in self._warned:
+            return ""
+        self._warned.add((sid, kind))
+        msg = f"{self.hand.servo(sid).describe()}: {warn} (continuing: on_fault=warn)"
+        self.result.warnings.append(msg)
+        return msg
 
     def _read_health(self) -> tuple[dict[int, Reading], dict[int, float | None]]:
         """Every servo's temperature and input voltage: one health-block read per bus."""
@@ -231,17 +241,9 @@ class Driver:
     ) -> str:
         """Temperature and voltage out of the hand's ``health`` limits: raise DriveFaultError to stop,
         or (``on_fault="warn"``) return a warning event, once per servo and kind."""
-        events = []
-        for sid, what in health_problems(self.hand.health, temperatures, volts):
-            if self.config.on_fault == "stop":
-                raise self._fault(what, sid)
-            kind = what.split(" ", 1)[0]
-            if (sid, kind) not in self._warned:
-                self._warned.add((sid, kind))
-                msg = f"{self.hand.servo(sid).describe()}: {what} (continuing: on_fault=warn)"
-                self.result.warnings.append(msg)
-                events.append(msg)
-        return "; ".join(events)
+        problems = health_problems(self.hand.health, temperatures, volts)
+        events = [self._stop_or_warn(sid, what, what, what.split(" ", 1)[0]) for sid, what in problems]
+        return "; ".join(e for e in events if e)
 
     def _check_stale(self, positions: Mapping[int, Reading], now: float) -> None:
         """Stop (DriveFaultError) for a servo whose last fresh position is ``stale_limit_s`` old."""
