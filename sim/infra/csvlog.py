@@ -106,7 +106,7 @@ class CsvLogWriter:
                     self.path.parent.mkdir(parents=True, exist_ok=True)
                     if sidecar_path(self.path).exists():
                         raise FileExistsError(self.path)
-                file = open_output(self.path, force=self.force, what=self.what)
+                file = self._open()
                 break
             except FileExistsError:
                 if not self.unique or n >= 1000:
@@ -136,6 +136,10 @@ class CsvLogWriter:
             raise
         self._file = file  # set last: a failed creation leaves nothing to close
         self._made = True
+
+    def _open(self) -> TextIO:
+        """The new file, for text (a subclass may wrap another stream: ``bridge.formats.gzlog``)."""
+        return open_output(self.path, force=self.force, what=self.what)  # type: ignore[return-value]
 
     def _failure(self, err: OSError) -> OutputError:
         kept = f"the {self.rows} rows written before it are kept" if self.rows else "no row was written"
