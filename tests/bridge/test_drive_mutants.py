@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_drive import Hooked  # wraps a source, calls hook(k) before cycle k
 
 from bridge.buses.mock import ManualClock
 from bridge.drive import (
@@ -21,7 +22,7 @@ from bridge.drivelog import DriveLogWriter, Targets
 from bridge.errors import BusError, LogWriteError, PortError
 from bridge.handfile import load_hand
 from bridge.holds import SQUEEZE_RAD
-from bridge.sources import ReplaySource, Target, TargetSource
+from bridge.sources import ReplaySource
 from sim.infra.csvlog import read_csv_log
 from sim.names import JOINT_INDEX, JOINTS
 
@@ -32,19 +33,6 @@ def _targets(n=60, joint="index_proximal_x", lo=0.0, hi=1.2, phase="close"):
     q = np.zeros((n, len(JOINTS)))
     q[:, JOINT_INDEX[joint]] = np.linspace(lo, hi, n)
     return Targets("<test>", np.arange(n) * DT, q, [phase] * n, list(JOINTS))
-
-
-class Hooked(TargetSource):
-    """Wraps a source and calls hook(k) before cycle k (to inject faults mid-run)."""
-
-    def __init__(self, inner, hook):
-        self.inner, self.hook, self.k = inner, hook, 0
-        self.dt, self.total, self.description = inner.dt, inner.total, "hooked"
-
-    def next(self) -> Target | None:
-        self.hook(self.k)
-        self.k += 1
-        return self.inner.next()
 
 
 def _rig(tmp_path, source, hand="mock25", config=None, log=True, **bus_kw):
