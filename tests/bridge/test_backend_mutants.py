@@ -1,14 +1,20 @@
 """The serial backends' own code, against a stand-in for the SDK's packet handler (no port): what
-mutation testing (tools/mutate.py bridge/buses/feetech.py) found untested in the Feetech ping, which
-the start-up model check relies on -- the model number's bytes and order, every failure recorded
-against the servo with its reason, every status recorded, the extra READ counted."""
+mutation testing (tools/mutate.py bridge/buses/feetech.py, dynamixel.py) found untested: the pings the
+start-up model check relies on (the model number's bytes and order, every failure recorded against
+the servo with its reason, every status recorded, the extra READ counted) and the Dynamixel 2.0 fast
+sync read (each part by its ID and CRC, bad packets skipped a bounded number of times, a refused
+packet never decoded)."""
 
 from __future__ import annotations
 
+import dynamixel_sdk
 import pytest
 import scservo_sdk
 
+from bridge.buses.dynamixel import Dynamixel1Bus, Dynamixel2Bus, _fast_parts
 from bridge.buses.feetech import FeetechSCSBus, FeetechSTSBus
+from bridge.servo_models import get_model
+from bridge.wire.crc import crc16
 
 OK, TIMEOUT, CORRUPT = scservo_sdk.COMM_SUCCESS, scservo_sdk.COMM_RX_TIMEOUT, scservo_sdk.COMM_RX_CORRUPT
 
@@ -71,3 +77,139 @@ def test_a_short_model_number_reply_is_not_a_number():
     bus = _bus(read=([0x09], OK, 0))  # one byte of the two asked for
     assert bus._ping(3) is None
     assert bus._failure_seen == {3: "result 0"}
+
+
+# ---------------------------------------------------------------------- Dynamixel
+
+
+XL = get_model("xl330-m288")
+POS = XL.registers["present_position"]  # 4 bytes at 132
+D_OK, D_TIMEOUT, D_CORRUPT = (
+    dynamixel_sdk.COMM_SUCCESS,
+    dynamixel_sdk.COMM_RX_TIMEOUT,
+    dynamixel_sdk.COMM_RX_CORRUPT,
+)
+
+
+def _merged(parts, size=4, sid=0xFE):
+    """A FAST_SYNC_READ merged status: header, then per servo ERR ID data CRC, each CRC over every
+    byte before it (the e-manual's layout; the CRC is Protocol 2.0's)."""
+    n = len(parts) * (size + 4) + 3
+    raw = bytes([0xFF, 0xFF, 0xFD, 0x00, sid, n & 0xFF, n >> 8, 0x55])
+    crc = crc16(raw)
+    for err, pid, value in parts:
+        chunk = bytes([err, pid]) + value.to_bytes(size, "little")
+        crc = crc16(chunk, crc)
+        tail = crc.to_bytes(2, "little")
+        raw += chunk + tail
+        crc = crc16(tail, crc)
+    return list(raw)
+
+
+class _Dxl2Handler:
+    def __init__(self, sent=D_OK, replies=()):
+        self.sent, self.replies, self.rx_args = sent, list(replies), []
+
+    def syncReadTx(self, port, address, size, ids, n, fast):
+        self.request = (address, size, list(ids), n, fast)
+        return self.sent
+
+    def rxPacket(self, port, skip_stuffing=False):
+        self.rx_args.append(skip_stuffing)
+        return self.replies.pop(0) if self.replies else ([], D_TIMEOUT)
+
+    def ping(self, port, servo_id):
+        return self.pinged
+
+    def getTxRxResult(self, result):
+        return f"result {result}"
+
+
+def _dxl2(**kw):
+    bus = Dynamixel2Bus("/dev/ttyNOPE", 1_000_000, {1: "xl330-m288", 2: "xl330-m288"})
+    bus._ph, bus._port = _Dxl2Handler(**kw), object()
+    return bus
+
+
+def test_fast_sync_read_takes_each_servos_part_by_its_id():
+    bus = _dxl2(replies=[(_merged([(0x00, 2, 2048), (0x80, 1, 70000)]), D_OK)])
+    assert bus._fast_sync_read(POS, [1, 2]) == {1: 70000, 2: 2048}
+    assert bus._ph.request == (132, 4, [1, 2], 2, True)
+    assert bus._status_seen == {1: 0x80, 2: 0x00} and bus._failure_seen == {}
+
+
+def test_fast_sync_read_request_not_sent_fails_every_servo():
+    bus = _dxl2(sent=dynamixel_sdk.COMM_TX_FAIL)
+    assert bus._fast_sync_read(POS, [1, 2]) == {1: None, 2: None}
+    assert bus._failure_seen == dict.fromkeys([1, 2], "read request not sent: could not transmit")
+
+
+def test_fast_sync_read_without_a_reply_has_no_part():
+    bus = _dxl2()
+    assert bus._fast_sync_read(POS, [1, 2]) == {1: None, 2: None}
+    assert bus._failure_seen == dict.fromkeys([1, 2], "no part in the fast sync read reply")
+
+
+def test_fast_sync_read_missing_part_costs_only_that_servo():
+    bus = _dxl2(replies=[(_merged([(0, 1, 100)]), D_OK)])
+    assert bus._fast_sync_read(POS, [1, 2]) == {1: 100, 2: None}
+    assert bus._failure_seen == {2: "no part in the fast sync read reply"}
+
+
+def test_fast_sync_read_skips_up_to_two_bad_packets_then_gives_up():
+    good = (_merged([(0, 1, 100), (0, 2, 200)]), D_OK)
+    stray = (_merged([(0, 9, 5)]), D_OK)  # another read's servos
+    bus = _dxl2(replies=[([1, 2, 3], D_CORRUPT), stray, good])
+    assert bus._fast_sync_read(POS, [1, 2]) == {1: 100, 2: 200}
+    bus = _dxl2(replies=[([1, 2, 3], D_CORRUPT), stray, ([0], D_CORRUPT), good])
+    assert bus._fast_sync_read(POS, [1, 2]) == {1: None, 2: None}  # three tries: the fourth is not read
+    bad = "no valid reply (a corrupt or stray packet was seen)"
+    assert bus._failure_seen == {1: bad, 2: bad}
+    # a missing part after a bad packet says so
+    bus = _dxl2(replies=[([1], D_CORRUPT), (_merged([(0, 1, 100)]), D_OK)])
+    assert bus._fast_sync_read(POS, [1, 2]) == {1: 100, 2: None}
+    assert bus._failure_seen == {2: bad}
+
+
+def test_fast_sync_read_never_decodes_a_packet_the_receiver_refused():
+    bus = _dxl2(replies=[(_merged([(0, 1, 100), (0, 2, 200)]), D_CORRUPT)])
+    assert bus._fast_sync_read(POS, [1, 2]) == {1: None, 2: None}
+
+
+def test_fast_parts_checks_the_id_every_crc_and_no_id_twice():
+    assert _fast_parts(_merged([(0, 1, 100), (0, 2, 200)]), 4) == [
+        (1, 0, (100).to_bytes(4, "little")),
+        (2, 0, (200).to_bytes(4, "little")),
+    ]
+    assert _fast_parts(_merged([(0, 1, 100)], sid=0x01), 4) is None  # not the broadcast merged status
+    assert _fast_parts(_merged([(0, 1, 100), (0, 1, 200)]), 4) is None  # one servo twice
+    broken = _merged([(0, 1, 100), (0, 2, 200)])
+    broken[10] ^= 0x01  # a data byte of the first part
+    assert _fast_parts(broken, 4) is None
+    assert _fast_parts(_merged([(0, 1, 100)])[:7], 4) is None  # shorter than a header
+    assert _fast_parts(_merged([]), 4) is None  # no part at all
+
+
+def test_dynamixel2_receives_with_unstuffing_and_reads_a_two_byte_length():
+    bus = _dxl2(replies=[([0], D_OK)])
+    bus._rx()
+    assert bus._ph.rx_args == [False]  # plain packets are unstuffed (fast sync read passes True)
+    assert bus._data_length([0xFF, 0xFF, 0xFD, 0x00, 1, 0x10, 0x01]) == 0x110 - 4
+
+
+def test_dynamixel_ping_records_the_status_or_the_failure():
+    bus = _dxl2()
+    bus._ph.pinged = (1200, D_OK, 0x80)
+    assert bus._ping(1) == 1200 and bus._status_seen == {1: 0x80}
+    bus._ph.pinged = (0, D_TIMEOUT, 0)
+    assert bus._ping(2) is None and bus._failure_seen == {2: "no reply (timeout)"}
+
+
+def test_dynamixel1_counts_the_model_number_read_and_splits_faults_from_errors():
+    bus = Dynamixel1Bus("/dev/ttyNOPE", 1_000_000, {1: "ax-12a"})
+    bus._ph, bus._port = _Dxl2Handler(), object()
+    bus._ph.pinged = (12, D_OK, 0)
+    bus.stats.packets_sent = 5
+    assert bus._ping(1) == 12 and bus.stats.packets_sent == 6  # the SDK's ping is PING + READ
+    decoded = bus._decode_status(get_model("ax-12a"), 0x20 | 0x02)
+    assert decoded.faults == ("overload",) and decoded.errors == ("angle limit",)
