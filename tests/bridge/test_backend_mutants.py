@@ -213,3 +213,13 @@ def test_dynamixel1_counts_the_model_number_read_and_splits_faults_from_errors()
     assert bus._ping(1) == 12 and bus.stats.packets_sent == 6  # the SDK's ping is PING + READ
     decoded = bus._decode_status(get_model("ax-12a"), 0x20 | 0x02)
     assert decoded.faults == ("overload",) and decoded.errors == ("angle limit",)
+
+
+def test_dynamixel2_status_is_an_error_number_and_the_alert_bit():
+    decode = _dxl2()._decode_status
+    assert decode(XL, 0x00) == decode(XL, 0x00).__class__(errors=(), detail=False)
+    d = decode(XL, 0x80 | 0x02)  # alert, and error 2
+    assert d.errors == ("instruction error",) and d.detail is True and d.faults == ()
+    d = decode(XL, 0x0A)  # an error number the e-manual does not list
+    assert d.errors == ("error 10",) and d.detail is False
+    assert decode(XL, 0x80).errors == ()  # the alert alone is no error
