@@ -47,3 +47,21 @@ def test_list_runs_without_mutmut():
 
 def test_the_scratch_directory_is_git_ignored():
     assert "/.mutation/" in (ROOT / ".gitignore").read_text().splitlines()
+
+
+def test_unjit_comments_out_the_jit_decorators_and_keeps_the_lines(tmp_path):
+    src = tmp_path / "m.py"
+    src.write_text(
+        "@jit\ndef f(x):\n    return x\n\n\n@jit(inline=True)\ndef g(x):\n    return x\n\n"
+        "def h(jit):\n    return jit\n",
+        encoding="utf-8",
+    )
+    before = src.read_text(encoding="utf-8").splitlines()
+    assert mutate._unjit(src) == 2
+    after = src.read_text(encoding="utf-8").splitlines()
+    assert len(after) == len(before)  # file:line of every survivor stays right
+    assert after[0].startswith("# @jit") and after[5].startswith("# @jit(inline=True)")
+    assert [a for a, b in zip(after, before, strict=True) if a != b] == [after[0], after[5]]
+    namespace = {}
+    exec(compile(src.read_text(encoding="utf-8"), str(src), "exec"), namespace)  # plain functions now
+    assert namespace["g"](3) == 3 and namespace["h"](4) == 4
