@@ -13,6 +13,7 @@ import scservo_sdk
 
 from bridge.buses.dynamixel import Dynamixel1Bus, Dynamixel2Bus, _fast_parts
 from bridge.buses.feetech import FeetechSCSBus, FeetechSTSBus
+from bridge.errors import BusError
 from bridge.servo_models import get_model
 from bridge.wire.crc import crc16
 
@@ -223,3 +224,57 @@ def test_dynamixel2_status_is_an_error_number_and_the_alert_bit():
     d = decode(XL, 0x0A)  # an error number the e-manual does not list
     assert d.errors == ("error 10",) and d.detail is False
     assert decode(XL, 0x80).errors == ()  # the alert alone is no error
+
+
+# ---------------------------------------------------------------------- the SDK buses' goal path
+
+
+class _Writer(_Dxl2Handler):
+    def __init__(self, result=D_OK, error=0):
+        super().__init__()
+        self.result, self.error, self.calls = result, error, []
+
+    def syncWriteTxOnly(self, port, address, size, param, n):
+        self.calls.append(("sync", address, size, list(param), n))
+        return self.result
+
+    def writeTxRx(self, port, servo_id, address, size, data):
+        self.calls.append(("write", servo_id, address, size, list(data)))
+        return self.result, self.error
+
+
+GOAL = XL.registers["goal_position"]
+
+
+def _writer_bus(**kw):
+    bus = _dxl2()
+    bus._ph = _Writer(**kw)
+    return bus
+
+
+def test_sync_write_sends_each_id_and_its_value_in_the_models_byte_order():
+    bus = _writer_bus()
+    bus._sync_write(GOAL, {1: 2048, 2: 0x01020304})
+    assert bus._ph.calls == [("sync", GOAL.address, 4, [1, 0x00, 0x08, 0, 0, 2, 4, 3, 2, 1], 10)]
+
+
+def test_a_failed_sync_write_names_the_servos_the_port_and_why():
+    bus = _writer_bus(result=dynamixel_sdk.COMM_TX_FAIL)
+    with pytest.raises(BusError) as err:
+        bus._sync_write(GOAL, {2: 1, 1: 2})
+    assert str(err.value) == "sync write to servos [1, 2] on /dev/ttyNOPE failed: could not transmit"
+    with pytest.raises(BusError) as err:
+        _writer_bus()._sync_write(GOAL, {})  # nothing to send: not a success either
+    assert str(err.value) == (
+        f"sync write to servos [] on /dev/ttyNOPE failed: result {dynamixel_sdk.COMM_NOT_AVAILABLE}"
+    )
+
+
+def test_a_single_write_records_the_status_or_the_failure():
+    bus = _writer_bus(error=0x20)
+    assert bus._write(2, GOAL, 2048) is True
+    assert bus._ph.calls == [("write", 2, GOAL.address, 4, [0x00, 0x08, 0, 0])]
+    assert bus._status_seen == {2: 0x20} and bus._failure_seen == {}
+    bus = _writer_bus(result=D_TIMEOUT)
+    assert bus._write(2, GOAL, 2048) is False
+    assert bus._failure_seen == {2: "no reply (timeout)"} and bus._status_seen == {}
