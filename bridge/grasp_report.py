@@ -33,6 +33,7 @@ def grasp_summary(hand, source) -> dict:
     physical = [c and k for c, k in zip(col, can, strict=True)]
     holding = PHASES[int(s.phase[0])] in ("lift", "carry")
     return {
+        "grasp": source.model.grasps[0].kind,
         "object_rise_m": float(s.pos[0, OBJECT_INDEX, 1] - source.model.object_start[0, 1]),
         "hand_contacts": [n for n, c in zip(HAND_PARTICLES, physical, strict=True) if c],
         "simulated_only_contacts": [

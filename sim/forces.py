@@ -7,7 +7,8 @@ The hand is weightless (the arm holds it); what moves the palm is the arm's forc
   palm–object surface gap after this step's move (explicit Euler moves the palm by its *old* velocity),
   and ``F = m_h · (v_des − v) / dt``. The gap halves every step near the object; nothing penetrates.
   With ``rotation: aim`` the top speed is scaled by max(0, cos(aim error)): a palm that faces away
-  from the object turns before it reaches (otherwise it could arrive back first).
+  from the object turns before it reaches (otherwise it could arrive back first). A pinch
+  (``sim.grasp``) goes the same way to its stand-off point instead, short of the object.
 - close — Algorithm 5's palm cancellation ``F = −m_h · v / dt``: the palm stops and stays.
 - lift — ``hand.lift_force`` upward (the paper's handF). With ``lift_force: auto`` (:func:`auto_lift`)
   the arm does not know the mass: it ramps its upward force at ``AUTO_RAMP`` N/s from the weight it
@@ -142,22 +143,29 @@ def palm_holds(p, f_arm, f_obj, vp, vo, f_palm, f_obj_total, stored):
 
 
 @jit
-def approach_force(p, forward, palm, vp, obj, vo, out):
+def approach_force(p, forward, palm, vp, aim, goal, vo, out):
     """The arm pushing the palm toward the object without overshoot (N) into ``out``.
 
-    ``forward``: the palm's forward axis. With ``rotation: aim`` the top speed is scaled by
-    ``max(0, cos(aim error))``, so a palm facing away first turns, then reaches (it cannot arrive
-    back first); ``rotation: paper`` moves at full speed whatever the palm faces, as the paper does.
+    ``goal``: where the palm's centre goes (the object for a power grasp, which stops the palm at its
+    surface, ``p.reach[0]`` short of it; a pinch's stand-off point, reached exactly: ``sim.grasp``);
+    ``aim``: the point the palm's forward axis ``forward`` should face. With ``rotation: aim`` the top
+    speed is scaled by ``max(0, cos(aim error))``, so a palm facing away first turns, then reaches (it
+    cannot arrive back first); ``rotation: paper`` moves at full speed whatever the palm faces, as the
+    paper does. Both points move with the object's velocity ``vo``.
     """
     dt = p.dt
     for i in range(3):
-        out[i] = (obj[i] + vo[i] * dt) - (palm[i] + vp[i] * dt)  # d, then the force
+        out[i] = (goal[i] + vo[i] * dt) - (palm[i] + vp[i] * dt)  # d, then the force
     dist = norm3(out[0], out[1], out[2])
     top = p.approach_speed
     if not p.rotation_paper:
-        facing = (forward[0] * out[0] + forward[1] * out[1] + forward[2] * out[2]) / max(dist, 1e-12)
+        a0 = (aim[0] + vo[0] * dt) - (palm[0] + vp[0] * dt)
+        a1 = (aim[1] + vo[1] * dt) - (palm[1] + vp[1] * dt)
+        a2 = (aim[2] + vo[2] * dt) - (palm[2] + vp[2] * dt)
+        facing = (forward[0] * a0 + forward[1] * a1 + forward[2] * a2) / max(norm3(a0, a1, a2), 1e-12)
         top = top * max(facing, 0.0)
-    speed = min(top, 0.5 * max(dist - p.reach[0], 0.0) / dt)
+    stop = 0.0 if p.pinch else p.reach[0]
+    speed = min(top, 0.5 * max(dist - stop, 0.0) / dt)
     per = speed / max(dist, 1e-12)
     for i in range(3):
         out[i] = p.palm_mass * (out[i] * per - vp[i]) / dt

@@ -207,13 +207,14 @@ def matrix_to_euler(rot) -> np.ndarray:
     return out.reshape(*r.shape[:-2], 3)
 
 
-def _fk(model, palm_pos, palm_rot, finger_q) -> tuple[np.ndarray, np.ndarray]:
+def _fk(par, palm_pos, palm_rot, finger_q) -> tuple[np.ndarray, np.ndarray]:
     # writable C copies: the step's own argument types, so no second compile of the chain for them
-    palm = np.array(np.broadcast_to(palm_pos, (model.batch, 3)), dtype=float, order="C")
-    rot = np.array(np.broadcast_to(palm_rot, (model.batch, 3, 3)), dtype=float, order="C")
+    batch = par.shape[0]
+    palm = np.array(np.broadcast_to(palm_pos, (batch, 3)), dtype=float, order="C")
+    rot = np.array(np.broadcast_to(palm_rot, (batch, 3, 3)), dtype=float, order="C")
     fq = np.array(finger_q, dtype=float, order="C")
-    out, local = np.empty((model.batch, N_HAND, 3)), np.empty((model.batch, N_HAND, 3))
-    _fk_batch(model.par, palm, rot, fq, out, local, np.empty((CHAIN_ROWS, 3)))
+    out, local = np.empty((batch, N_HAND, 3)), np.empty((batch, N_HAND, 3))
+    _fk_batch(par, palm, rot, fq, out, local, np.empty((CHAIN_ROWS, 3)))
     return out, local
 
 
@@ -224,7 +225,7 @@ def forward_kinematics(model, palm_pos, palm_rot, finger_q) -> np.ndarray:
     ``finger_q``: ``(B, 19)`` rad in ``names.FINGER_JOINTS`` order; ``model``: a ``sim.model.Model`` of
     the same batch size (its geometry).
     """
-    return _fk(model, palm_pos, palm_rot, finger_q)[0]
+    return _fk(model.par, palm_pos, palm_rot, finger_q)[0]
 
 
 def forward_kinematics_q(model, q) -> np.ndarray:
@@ -236,4 +237,9 @@ def forward_kinematics_q(model, q) -> np.ndarray:
 
 def local_positions(model, finger_q) -> np.ndarray:
     """Hand particles in the palm frame, ``(B, 15, 3)`` (m); row 0 is the palm (the origin)."""
-    return _fk(model, np.zeros(3), np.eye(3), finger_q)[1]
+    return local_positions_of(model.par, finger_q)
+
+
+def local_positions_of(par, finger_q) -> np.ndarray:
+    """:func:`local_positions` from ``Model.par`` records ``(B,)`` (one per row of ``finger_q``)."""
+    return _fk(par, np.zeros(3), np.eye(3), finger_q)[1]

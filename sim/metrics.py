@@ -5,7 +5,8 @@ The run keeps one accumulator record per scenario (``ACC_DTYPE``: no trajectory,
 the run loop of ``sim.run``), and :func:`finish` turns the records into one :class:`Metrics` each:
 
 1. Does the hand rotate correctly: ``aim_error_deg``, the angle between the palm's forward axis and the
-   direction to the object in the first state with the palm in contact.
+   direction to the object in the first state with the palm in contact (a pinch, ``sim.grasp``: to its
+   aim point, in the first state with any hand sphere in contact).
 2. Does collision stop the particles: ``palm_speed_after_contact`` (m/s, one step after that state) and
    ``max_penetration`` (m): max over every hand sphere and every state of ``max(0, r_i + r_o − |c_i − c_o|)``.
 3. Do the fingers rotate correctly: ``fingers_in_contact`` (fingers with a phalanx within epsilon.finger
@@ -15,8 +16,8 @@ the run loop of ``sim.run``), and :func:`finish` turns the records into one :cla
    the grasp's close (the first state in lift) to the end of holding (the state before release, or the
    last state); ``object_rise`` and ``palm_rise`` (m) over the same span; ``lifted``: the object rose at
    least half of hand.lift_height and is clear of the ground at the end of holding.
-5. Does it look like a grasp: ``grasped``: the thumb and at least two opposing fingers touch the object
-   when the grasp closes and still do at the end of holding.
+5. Does it look like a grasp: ``grasped``: the thumb and at least two opposing fingers (a pinch: one)
+   touch the object when the grasp closes and still do at the end of holding.
 
 A run is also watched for leaving physics: ``diverged`` names the step at which the palm or the object
 had a non-finite or absurd position or speed (beyond ``DIVERGED_M`` m or ``DIVERGED_M_S`` m/s; the
@@ -40,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from . import aim, fingers
+from . import fingers, grasp
 from .infra.jit import jit
 from .kinematics import FINGER_Q0, FLEXION_JOINTS, SLOT_PARTICLE
 from .names import FINGERS, OBJECT_INDEX, PHASES
@@ -116,6 +117,8 @@ class Metrics:
     diverged: str | None = None  # why the run stopped early (None: it ran its duration)
     expected: str = "either"  # what the physics says must happen: "lifted", "stays" or "either"
     note: str | None = None  # what a user should know of the outcome ("too heavy for hand.max_force")
+    grasp: str = "power"  # the grasp the object got, "power" or "pinch" (sim.grasp)
+    pinch_below: float | None = None  # m: the hand pinches objects smaller than this (None: always)
 
     @property
     def outcome(self) -> str:
@@ -149,6 +152,8 @@ class Metrics:
         """JSON-friendly: tuples become lists, missing values None."""
         return {
             "scenario": self.scenario,
+            "grasp": self.grasp,
+            "pinch_below_m": self.pinch_below,
             "aim_error_deg": self.aim_error_deg,
             "palm_speed_after_contact_m_s": self.palm_speed_after_contact,
             "max_penetration_m": self.max_penetration,
@@ -185,7 +190,13 @@ class Metrics:
 
         rows = [
             (
-                "1 aim error at palm contact",
+                "  grasp",
+                self.grasp
+                + ("" if self.pinch_below is None else f" (pinch below {self.pinch_below * 100:.2f} cm)"),
+                "",
+            ),
+            (
+                "1 aim error at first contact" if self.grasp == "pinch" else "1 aim error at palm contact",
                 f"{num(self.aim_error_deg, fmt='.2f')} °",
                 f"< 2 °  {mark('aim_error_deg')}",
             ),
@@ -214,7 +225,13 @@ class Metrics:
                 f"{self.outcome} / {self.expected}",
                 "ok" if self.checks["outcome_as_expected"] else "FAIL",
             ),
-            ("5 grasped (thumb + 2 fingers)", "yes" if self.grasped else "no", mark("grasped")),
+            (
+                "5 grasped (thumb + 1 finger, a pinch)"
+                if self.grasp == "pinch"
+                else "5 grasped (thumb + 2 fingers)",
+                "yes" if self.grasped else "no",
+                mark("grasped"),
+            ),
             ("  final phase", self.final_phase, ""),
             (
                 "  object stayed in the workspace",
@@ -272,8 +289,14 @@ def _snapshot(s, b, rel, y):
 
 
 @jit(inline=True)
+def _first_contact(p, s, b):
+    """The state where question 1 is asked: the palm touches (a pinch: any hand sphere does)."""
+    return s.collided[b, OBJECT_INDEX] if p.pinch else s.collided[b, 0]
+
+
+@jit(inline=True)
 def _palm_contact(a, p, s, b):
-    a.aim_error_deg = math.degrees(aim.aim_error(s.rot[b], s.pos[b, 0], s.pos[b, OBJECT_INDEX]))
+    a.aim_error_deg = math.degrees(grasp.aim_error(p, s.rot[b], s.pos[b, 0], s.pos[b, OBJECT_INDEX]))
     a.contact_time = s.t[b]
     a.want_contact = False
     a.want_speed = True
@@ -304,7 +327,7 @@ def start(a, p, s, b):
     a.hold_fingers[:] = 0
     a.want_contact, a.want_speed = True, False
     _depth(a, p, s, b)
-    if s.collided[b, 0]:  # touching at t = 0
+    if _first_contact(p, s, b):  # touching at t = 0
         _palm_contact(a, p, s, b)
 
 
@@ -334,7 +357,7 @@ def update(a, p, prev, s, b, k):
         v = s.vel[b, 0]
         a.speed_after = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
         a.want_speed = False
-    if a.want_contact and s.collided[b, 0]:
+    if a.want_contact and _first_contact(p, s, b):
         _palm_contact(a, p, s, b)
     ph, was = s.phase[b], prev.phase[b]
     if ph >= LIFT and ph != RELEASE and was < LIFT:  # the grasp closed
@@ -358,8 +381,9 @@ def _end_of_holding(acc, s):
             finger_contacts(s.collided[b], a.hold_fingers)
 
 
-def _thumb_and_two(fc: np.ndarray) -> np.ndarray:
-    return fc[:, 0] & (fc[:, 1:].sum(axis=1) >= 2)
+def _thumb_and(fc: np.ndarray, fingers: np.ndarray) -> np.ndarray:
+    """The thumb and at least ``fingers`` (B,) opposing fingers touch."""
+    return fc[:, 0] & (fc[:, 1:].sum(axis=1) >= fingers)
 
 
 def _divergence_cause(model, b: int) -> str:
@@ -392,7 +416,10 @@ def finish(model, acc: np.ndarray, state) -> list[Metrics]:
     rise = acc.hold_y - acc.close_y
     clear = acc.hold_y[:, 1] - model.object_radius > 0.0
     lifted = (rise[:, 1] >= 0.5 * model.lift_height) & clear
-    grasped = _thumb_and_two(acc.close_fingers.astype(bool)) & _thumb_and_two(acc.hold_fingers.astype(bool))
+    opposing = np.where(model.pinch, 1, 2)  # a pinch: the thumb against one fingertip
+    grasped = _thumb_and(acc.close_fingers.astype(bool), opposing) & _thumb_and(
+        acc.hold_fingers.astype(bool), opposing
+    )
     col = {name: acc[name].tolist() for name in ACC_DTYPE.names}  # Python values, read once
     names, dt, phase = model.names, model.dt, state.phase.tolist()
     weight = (-model.object_mass * model.gravity_y).tolist()
@@ -432,6 +459,8 @@ def finish(model, acc: np.ndarray, state) -> list[Metrics]:
                 diverged=diverged,
                 expected=expected_outcome(lift_force[b], weight[b]),
                 note=_too_heavy(model, b, weight[b]) if closed and grasped[b] and not lifted[b] else None,
+                grasp=model.grasps[b].kind,
+                pinch_below=_opt(model.grasps[b].switch_radius),
             )
         )
     return out

@@ -26,7 +26,9 @@ from typing import Any
 
 import numpy as np
 
+from . import grasp
 from .geometry import HandGeometry, load_geometry
+from .grasp import GraspChoice
 from .infra.errors import ConfigError
 from .infra.paths import resolve_config
 from .names import HAND_PARTICLES, JOINTS, OBJECT_INDEX, PARTICLES
@@ -128,6 +130,12 @@ PARAMS: tuple[Param, ...] = (
     Param("joint_rest", (19,), "f8", "rad", "open pose", lambda sc, g: g.joint_rest),
     Param("start_fingers", (19,), "f8", "rad", "finger joints at t = 0 (open; a recording: its first frame)",
           lambda sc, g: g.joint_rest),
+    # the grasp the object gets (sim.grasp): set by build_model from the hand's closing path, after
+    # the geometry fields above (it runs the chain's forward kinematics)
+    Param("pinch", (), "?", "", "the grasp is a pinch (hand.grasp, or auto below the switch radius)",
+          lambda sc, g: False),
+    Param("pinch_point", (3,), "f8", "m", "palm frame: where a pinch holds the object's centre",
+          lambda sc, g: (np.nan,) * 3),
     # a recording in place of the planner (sim.motion.source; the start pose is its first frame)
     Param("motion", (), "?", "", "the hand follows a recording (motion.file)",
           lambda sc, g: sc.motion.file is not None),
@@ -149,6 +157,7 @@ class Model:
     par: np.recarray
     motion: np.ndarray | None = None  # (S, B, 25): row k is the pose to follow at step k (None: no recording)
     motion_warnings: tuple[str, ...] = ()
+    grasps: tuple[GraspChoice, ...] = ()  # each scenario's grasp and why (sim.grasp)
 
     @property
     def batch(self) -> int:
@@ -181,13 +190,45 @@ def build_model(scenarios: Scenario | Sequence[Scenario]) -> Model:
         if sc.hand.geometry not in by_name:
             by_name[sc.hand.geometry] = scenario_geometry(sc)
         geoms.append(by_name[sc.hand.geometry])
+    par = _records(scenarios, geoms)
+    grasps = _grasps(scenarios, par)
+    motion, warnings = _motions(scenarios, geoms, par)
+    model = Model(scenarios, par, motion, warnings, grasps)
+    _check_start_overlap(model)
+    return model
+
+
+def _records(scenarios, geoms) -> np.recarray:
     par = np.recarray(len(scenarios), dtype=PARAM_DTYPE)
     for p in PARAMS:  # a column at a time (a big batch builds in milliseconds)
         par[p.name] = np.array([p.value(sc, g) for sc, g in zip(scenarios, geoms, strict=True)])
-    motion, warnings = _motions(scenarios, geoms, par)
-    model = Model(scenarios, par, motion, warnings)
-    _check_start_overlap(model)
-    return model
+    return par
+
+
+def grasp_choice(scenario: Scenario) -> GraspChoice:
+    """The grasp ``scenario`` gets (as :func:`build_model` chooses it), without building its model (a
+    recording is not read)."""
+    return _grasps([scenario], _records([scenario], [scenario_geometry(scenario)]))[0]
+
+
+def _grasps(scenarios, par) -> tuple[GraspChoice, ...]:
+    """Each scenario's grasp (``sim.grasp.choose``), into ``par.pinch`` and ``par.pinch_point``. A
+    hand's closing path is computed once per geometry, a choice once per (geometry, grasp, radius)."""
+    hands: dict[str, tuple[np.ndarray, np.ndarray, float]] = {}  # path, sphere radii, switch radius
+    chosen: dict[tuple, GraspChoice] = {}
+    out = []
+    for b, sc in enumerate(scenarios):
+        key = (sc.hand.geometry, sc.hand.grasp, sc.object.radius)
+        choice = chosen.get(key)
+        if choice is None:
+            if sc.hand.geometry not in hands:
+                path, spheres = grasp.closing_path(par[b]), np.array(par.radius[b, : len(HAND_PARTICLES)])
+                hands[sc.hand.geometry] = path, spheres, grasp.switch_radius(path, spheres)
+            choice = chosen[key] = grasp.choose(sc.hand.grasp, sc.object.radius, *hands[sc.hand.geometry])
+        par.pinch[b] = choice.kind == "pinch"
+        par.pinch_point[b] = choice.pinch_point
+        out.append(choice)
+    return tuple(out)
 
 
 def _motions(scenarios, geoms, par) -> tuple[np.ndarray | None, tuple[str, ...]]:

@@ -1,7 +1,8 @@
 """The phases of a grasp, advanced per scenario from the state's own flags (the paper's Algorithm 1
 with the grasp's order: approach, close, lift, carry, release).
 
-- approach -> close when the palm is in contact;
+- approach -> close when the palm is in contact (a pinch: when the object is at the pinch point, or any
+  hand sphere touches it; ``sim.grasp``);
 - close -> lift when every flexion joint is done (its subtree touches the object or it is at its
   limit: "all hand particles collided"); the palm height is kept as ``lift_start``;
 - lift -> carry when the palm has risen ``hand.lift_height``; the arm's target becomes
@@ -27,7 +28,7 @@ from __future__ import annotations
 
 import math
 
-from . import contact, fingers
+from . import contact, fingers, grasp
 from .infra.jit import copy1, jit
 from .kinematics import FINGER_Q0, FLEXION_COLUMN
 from .names import OBJECT_INDEX
@@ -45,7 +46,7 @@ def advance(p, s, n, b, palm, done):
     ph = s.phase[b]
     n.lift_start[b] = s.lift_start[b]
     copy1(n.arm_target[b], s.arm_target[b])
-    if ph == APPROACH and s.collided[b, 0]:
+    if ph == APPROACH and (s.collided[b, 0] or (p.pinch and _pinch_ready(p, s, b))):
         ph = CLOSE
     closing = False
     if ph == CLOSE:
@@ -66,6 +67,12 @@ def advance(p, s, n, b, palm, done):
         closing = False
         ph = RELEASE
     return ph, closing
+
+
+@jit(inline=True)
+def _pinch_ready(p, s, b):
+    """A pinch closes once the object is at its pinch point, or a hand sphere already touches it."""
+    return s.collided[b, OBJECT_INDEX] or grasp.at_pinch(p, s.rot[b], s.pos[b])
 
 
 @jit  # not inlined (as sim.step._tracked_motion)

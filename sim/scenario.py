@@ -90,6 +90,14 @@ SCHEMA: dict[str, Field] = {
     "hand.start_position": Field("vec3", (0.0, 0.15, 0.0), "Palm centre at t=0 (m)."),
     "hand.start_rotation": Field("vec3", (0.0, 0.0, 0.0), "palm_rx, palm_ry, palm_rz at t=0 (rad)."),
     "hand.palm_mass": Field("float", 1.0, "Palm particle mass m_h (kg); the paper uses 1.", check=_positive),
+    "hand.grasp": Field(
+        "choice",
+        "auto",
+        "The grasp: 'power' (the palm against the object, every finger around it), 'pinch' (the palm "
+        "stopped short, the thumb tip against the index and middle tips), or 'auto': a pinch for an "
+        "object smaller than the hand's power grasp closes on (from the hand geometry, sim.grasp).",
+        choices=("auto", "power", "pinch"),
+    ),
     "hand.lift_force": Field(
         "float|auto",
         12.0,
@@ -200,6 +208,7 @@ class HandSpec:
     start_position: Vec3
     start_rotation: Vec3
     palm_mass: float
+    grasp: str  # "auto", "power" or "pinch"
     lift_force: float | str  # N, or "auto"
     max_force: float
     lift_height: float

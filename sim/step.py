@@ -35,7 +35,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import aim, contact, fingers, forces, integrate, phases
+from . import aim, contact, fingers, forces, grasp, integrate, phases
 from .infra.jit import copy1, copy2, fill1, jit
 from .kinematics import CHAIN_ROWS, FINGER_Q0, euler_into, euler_of, finger_local, to_world
 from .names import OBJECT_INDEX
@@ -61,6 +61,8 @@ class Scratch(NamedTuple):
     stored: np.ndarray  # (3,) N, given to the object by the hand
     obj_local: np.ndarray  # (3,) m, the object in the palm frame
     euler: np.ndarray  # (3,) rad, the palm's Euler angles
+    aim_at: np.ndarray  # (3,) m, where the approach aims the palm's forward axis (sim.grasp)
+    goal: np.ndarray  # (3,) m, where the approach takes the palm's centre
     rot: np.ndarray  # (3, 3)
     finger_q: np.ndarray  # (19,) rad, the new finger joints
     done: np.ndarray  # (3, 5) bool, finger joints that have finished closing
@@ -68,7 +70,7 @@ class Scratch(NamedTuple):
 
 
 def new_scratch() -> Scratch:
-    vectors = [np.zeros(3) for _ in range(15)]
+    vectors = [np.zeros(3) for _ in range(17)]
     return Scratch(
         *vectors, np.zeros((3, 3)), np.zeros(19), np.zeros((3, 5), dtype=np.bool_), np.zeros((CHAIN_ROWS, 3))
     )
@@ -142,7 +144,8 @@ def _forces(p, s, n, b, ph, w, m):
         if not coupled:
             forces.hand_stop(p, s.pos[b], s.gap[b], w.vp, w.vo, w.f_arm)
     elif ph == APPROACH:
-        forces.approach_force(p, s.rot[b, :, 2], w.palm, w.vp, w.obj, w.vo, w.f_arm)
+        grasp.approach_points(p, s.rot[b], w.obj, w.aim_at, w.goal)
+        forces.approach_force(p, s.rot[b, :, 2], w.palm, w.vp, w.aim_at, w.goal, w.vo, w.f_arm)
     elif ph == CLOSE:
         forces.stop_force(p, w.vp, w.f_arm)
     elif ph == LIFT:
@@ -175,11 +178,13 @@ def _kinematic_motion(p, s, n, b, ph, closing, w):
     fq = s.q[b, FINGER_Q0:]
     copy1(w.finger_q, fq)
     moved = False
+    if ph == APPROACH:
+        grasp.approach_points(p, n.rot[b], w.obj_new, w.aim_at, w.goal)
     if ph == APPROACH and p.rotation_paper:
         euler_into(p.start_euler[0], p.start_euler[1], p.start_euler[2], w.rot)
-        moved = aim.paper_step(w.euler, w.rot[:, 2], w.palm_new, w.obj_new, p.aim_rate * p.dt, n.rot[b])
+        moved = aim.paper_step(w.euler, w.rot[:, 2], w.palm_new, w.aim_at, p.aim_rate * p.dt, n.rot[b])
     elif ph == APPROACH:
-        moved = aim.aim_step(n.rot[b], w.palm_new, w.obj_new, p.aim_rate * p.dt)
+        moved = aim.aim_step(n.rot[b], w.palm_new, w.aim_at, p.aim_rate * p.dt)
         if moved:
             euler_of(n.rot[b], w.euler)
     if closing:

@@ -45,6 +45,7 @@ def trajectory_meta(scenario: Scenario, model: Any, b: int = 0) -> dict[str, Any
         "dt": scenario.dt,
         "gravity": scenario.gravity,
         "units": dict(UNITS),
+        **model.grasps[b].as_dict(),
         "particles": {
             name: {"radius": float(model.radius[b, i]), "mass": float(model.mass[b, i])}
             for i, name in enumerate(PARTICLES)

@@ -73,3 +73,16 @@ def test_bench_long_reads_memory_after_the_warm_up_and_at_the_end():
     rates = result["dry_run_cycles_per_s"]
     assert set(rates) == {"csv log", "gzipped log", "csv, 1 row in 10", "no log"}
     assert all(r["wall"] > 0 and r["cpu"] > 0 for r in rates.values())
+
+
+def test_envelope_tables_say_which_grasp_lifts_which_ball(capsys, tmp_path):
+    env = _load("envelope")
+    argv = ["--grasp", "power,auto", "--radius", "1,4", "--mass", "0.1,3", "--plot", str(tmp_path / "e.png")]
+    assert env.main(argv) == 0
+    out = capsys.readouterr().out
+    power, auto = out.split("\n\n")[:2]
+    # the power grasp misses a 1 cm ball, auto pinches it; 3 kg (29.4 N) is over the 25 N max_force
+    assert "| 1 cm | not grasped | not grasped |" in power
+    assert "| 4 cm | lifted | too heavy |" in power
+    assert "| 1 cm | lifted | too heavy |" in auto
+    assert (tmp_path / "e.png").stat().st_size > 1000

@@ -457,7 +457,10 @@ def log_meta(hand, scenario=None, **extra: Any) -> dict[str, Any]:
         },
     }
     if scenario is not None:
+        from sim.model import grasp_choice
+
         meta["scenario"] = scenario.flat()
+        meta.update(grasp_choice(scenario).as_dict())
     meta.update(extra)
     return meta
 

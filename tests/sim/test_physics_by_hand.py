@@ -348,7 +348,7 @@ def test_palm_holds_gives_the_object_the_palms_next_velocity():
 
 def _approach(p, forward=(0, 0, 1), palm=(0, 0, 0), vp=(0, 0, 0), obj=(0.3, 0, 0.4), vo=(0, 0, 0)):
     out = np.full(3, np.nan)
-    forces.approach_force(p, vec(*forward), vec(*palm), vec(*vp), vec(*obj), vec(*vo), out)
+    forces.approach_force(p, vec(*forward), vec(*palm), vec(*vp), vec(*obj), vec(*obj), vec(*vo), out)
     return out
 
 
