@@ -20,8 +20,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from sim.run import simulate  # noqa: E402
-from sim.scenario import load_scenario  # noqa: E402
+from sim.run import simulate
+from sim.scenario import load_scenario
 
 OUTCOMES = ("lifted", "too heavy", "not grasped", "failed")
 
