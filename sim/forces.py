@@ -31,7 +31,8 @@ object, overshoots, lifts off the ground and bounces. Either push is clamped at 
 never pulls). Coulomb friction ``μ·F_y`` (``ground_spring.friction``; 0 is the paper's frictionless
 ground) acts against the horizontal velocity, never more than stops it within the step. In
 ``ground: paper`` the spring is off from the first hand contact, and while the palm touches the object
-but the fingers are still closing, the palm holds it (:func:`palm_holds`, Algorithm 3's second branch).
+but the fingers are still closing, the palm holds it (:func:`palm_holds`, Algorithm 3's second branch;
+a pinch, whose palm stops short, from its first fingertip contact).
 
 Force transfer (Algorithm 3, made Newton-correct). While the object is held in lift, carry (not
 release), hand and object move as one body without being attached: each keeps its own external force

@@ -154,7 +154,8 @@ def _forces(p, s, n, b, ph, w, m):
         forces.carry_force(p, n.arm_target[b], w.palm, w.vp, coupled, w.f_obj, w.f_arm)
     if coupled:
         forces.transfer(p, w.f_arm, w.f_obj, w.vp, w.vo, s.inst[b], w.f_palm, w.f_obj_total, w.stored)
-    elif ph == CLOSE and p.ground_paper and s.collided[b, 0]:
+    elif ph == CLOSE and p.ground_paper and (s.collided[b, 0] or (p.pinch and s.collided[b, OBJECT_INDEX])):
+        # Algorithm 3's second branch; a pinch's palm never touches: its first fingertip contact does
         forces.palm_holds(p, w.f_arm, w.f_obj, w.vp, w.vo, w.f_palm, w.f_obj_total, w.stored)
     else:
         copy1(w.f_palm, w.f_arm)

@@ -44,3 +44,12 @@ def test_every_limit_clamp_is_counted_in_the_log(tmp_path, capsys):
     summary, log = _dry_run(tmp_path, capsys, "--hand", "tendon5")
     counts = [int(v) for v in log.column("limits")]
     assert summary["limit_events"] > 0 and sum(counts) == summary["limit_events"]
+
+
+def test_a_dry_run_pinches_a_small_ball_and_says_so_in_the_summary_and_the_sidecar(tmp_path, capsys):
+    summary, _log = _dry_run(tmp_path, capsys, "--hand", "mock25", "--scenario", "pinch_small")
+    assert summary["grasp"] == "pinch" and summary["lifted"] and summary["simulation_passed"]
+    assert {"thumb_intermediate", "index_distal"} <= set(summary["hand_contacts"])
+    assert "palm" not in summary["hand_contacts"] and summary["held_by_the_hand"] is True
+    meta = json.loads((tmp_path / "d.meta.json").read_text())
+    assert meta["grasp"] == "pinch" and meta["grasp_mode"] == "auto" and 0.01 < meta["pinch_below_m"] < 0.015

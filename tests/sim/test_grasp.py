@@ -245,3 +245,11 @@ def test_the_grasp_is_in_the_metrics_and_the_trajectory_sidecar():
     meta = trajectory_meta(sc, res.model)
     assert meta["grasp"] == "pinch" and meta["grasp_mode"] == "auto" and len(meta["pinch_point_m"]) == 3
     assert res.metrics[0].passed and res.metrics[0].lifted
+
+
+def test_on_the_papers_ground_a_pinch_holds_the_ball_from_its_first_fingertip_contact():
+    # ground: paper switches the spring off at the first hand contact; a pinch's palm never touches,
+    # so without Algorithm 3's second branch from the fingertips the ball falls through the floor
+    m = simulate(_ball(0.01, "ground=paper", "object.mass=0.05")).metrics[0]
+    assert m.grasp == "pinch" and m.passed and m.lifted, m.checks
+    assert m.object_rise == pytest.approx(m.palm_rise, abs=1e-6)
