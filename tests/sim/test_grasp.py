@@ -13,6 +13,7 @@ from numpy.testing import assert_allclose
 
 from sim import forces, grasp
 from sim.infra.errors import ConfigError
+from sim.infra.paths import config_dir
 from sim.kinematics import FINGER_Q0, FLEXION_INDEX, local_positions
 from sim.model import build_model, grasp_choice
 from sim.names import HAND_PARTICLES, OBJECT_INDEX
@@ -253,3 +254,15 @@ def test_on_the_papers_ground_a_pinch_holds_the_ball_from_its_first_fingertip_co
     m = simulate(_ball(0.01, "ground=paper", "object.mass=0.05")).metrics[0]
     assert m.grasp == "pinch" and m.passed and m.lifted, m.checks
     assert m.object_rise == pytest.approx(m.palm_rise, abs=1e-6)
+
+
+def test_the_switch_radius_follows_the_hand_geometry(tmp_path):
+    # the same hand with its thumb in the palm plane (no 0.6 rad tilt, as before the opposing thumb):
+    # the thumb no longer reaches small balls against the palm, so the hand pinches bigger ones
+    text = (config_dir() / "geometry" / "human_right.yaml").read_text()
+    assert "base_rotation: [-0.6, 0.0, 3.6652]" in text
+    flat = tmp_path / "flat_thumb.yaml"
+    flat.write_text(text.replace("base_rotation: [-0.6, 0.0, 3.6652]", "base_rotation: [0.0, 0.0, 3.6652]"))
+    tilted = grasp_choice(load_scenario("default")).switch_radius
+    choice = grasp_choice(load_scenario("default", [f"hand.geometry={flat}", "object.radius=0.015"]))
+    assert choice.switch_radius > 0.015 > tilted and choice.kind == "pinch"
