@@ -266,3 +266,14 @@ def test_the_switch_radius_follows_the_hand_geometry(tmp_path):
     tilted = grasp_choice(load_scenario("default")).switch_radius
     choice = grasp_choice(load_scenario("default", [f"hand.geometry={flat}", "object.radius=0.015"]))
     assert choice.switch_radius > 0.015 > tilted and choice.kind == "pinch"
+
+
+def test_a_pinch_with_lift_force_auto_lifts_every_ball_under_max_force_and_reports_the_rest():
+    masses = (0.01, 0.5, 1.0, 2.0, 3.0)
+    runs = [_ball(0.01, f"object.mass={m}", "hand.lift_force=auto") for m in masses]
+    for mass, m in zip(masses, simulate(runs).metrics, strict=True):
+        assert m.grasp == "pinch" and m.passed, (mass, m.checks)
+        if mass < 25.0 / 9.8:
+            assert m.lifted and m.object_rise - m.palm_rise < 0.005, mass
+        else:
+            assert m.outcome == "stays" and m.note.startswith("too heavy for hand.max_force"), mass
