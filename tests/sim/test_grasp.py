@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from records import par, vec
 
 from sim import forces, grasp
 from sim.infra.errors import ConfigError
@@ -21,22 +22,9 @@ from sim.run import simulate
 from sim.scenario import load_scenario
 from sim.trajectory import trajectory_meta
 
-_BASE = build_model(load_scenario("default")).par
 THUMB_TIP = HAND_PARTICLES.index("thumb_intermediate")
 INDEX_TIP = HAND_PARTICLES.index("index_distal")
 MIDDLE_TIP = HAND_PARTICLES.index("middle_distal")
-
-
-def par(**changes):
-    """The default scenario's record with ``changes``."""
-    a = _BASE.copy()
-    for key, value in changes.items():
-        a[0][key] = value
-    return a[0]
-
-
-def vec(*xs):
-    return np.array(xs, dtype=float)
 
 
 # A palm turned 90° about world y: its x axis is world −z, y is y, forward z is world +x,

@@ -10,27 +10,13 @@ import math
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from records import par, vec
 
 from sim import contact, forces, integrate
-from sim.model import build_model
 from sim.names import HAND_PARTICLES, OBJECT_INDEX
-from sim.scenario import load_scenario
 
-_BASE = build_model(load_scenario("default")).par
 N = np.array([1.0, 2.0, 2.0]) / 3.0  # a unit normal on no coordinate axis
 FAR = 5.0
-
-
-def par(**changes):
-    """The default scenario's record (dt 0.01 s, m_h 1 kg, m_o 0.5 kg, r_o 0.04 m) with ``changes``."""
-    a = _BASE.copy()
-    for key, value in changes.items():
-        a[0][key] = value
-    return a[0]
-
-
-def vec(*xs):
-    return np.array(xs, dtype=float)
 
 
 # ---------------------------------------------------------------------- contact detection
@@ -443,7 +429,7 @@ def test_euler_pass_divides_by_the_mass_not_the_step():
 
 
 def test_deeper_by_exactly_the_tolerance_is_not_deeper():
-    reach = _BASE[0]["reach"].copy()
+    reach = par()["reach"].copy()
     reach[4] = 2e-6  # 2 µm reach, its centre 1 µm from the object's: 1 µm in, exactly (binary-exact)
     p = par(reach=reach)
     local = np.full((15, 3), FAR)
@@ -497,7 +483,7 @@ def test_may_reach_takes_the_largest_epsilon_and_the_smallest_gap_of_all_spheres
 
 
 def test_a_gap_of_exactly_epsilon_is_not_a_contact():
-    reach, eps = _BASE[0]["reach"].copy(), _BASE[0]["eps"].copy()
+    reach, eps = par()["reach"].copy(), par()["eps"].copy()
     reach[7], eps[7] = 0.5, 2.0**-11  # binary-exact: the gap below is exactly eps
     p = par(reach=reach, eps=eps)
     pos = np.full((16, 3), FAR)
