@@ -132,7 +132,7 @@ def choose(
     return GraspChoice(kind, mode, switch, (float(point[0]), float(point[1]), float(point[2])))
 
 
-@jit(inline=True)
+@jit
 def _side(p, r, i):
     """Component ``i`` of the pinch point's sideways offset turned with the palm, R·(Px, Py, 0)."""
     return r[i, 0] * p.pinch_point[0] + r[i, 1] * p.pinch_point[1]

@@ -288,10 +288,11 @@ def _snapshot(s, b, rel, y):
     y[0], y[1] = s.pos[b, 0, 1], s.pos[b, OBJECT_INDEX, 1]
 
 
-@jit(inline=True)
-def _first_contact(p, s, b):
-    """The state where question 1 is asked: the palm touches (a pinch: any hand sphere does)."""
-    return s.collided[b, OBJECT_INDEX] if p.pinch else s.collided[b, 0]
+@jit
+def _first_contact(p, col):
+    """Question 1 is asked in this state (``col``: its contact flags): the palm touches (a pinch: any
+    hand sphere does)."""
+    return col[OBJECT_INDEX] if p.pinch else col[0]
 
 
 @jit(inline=True)
@@ -327,7 +328,7 @@ def start(a, p, s, b):
     a.hold_fingers[:] = 0
     a.want_contact, a.want_speed = True, False
     _depth(a, p, s, b)
-    if _first_contact(p, s, b):  # touching at t = 0
+    if _first_contact(p, s.collided[b]):  # touching at t = 0
         _palm_contact(a, p, s, b)
 
 
@@ -357,7 +358,7 @@ def update(a, p, prev, s, b, k):
         v = s.vel[b, 0]
         a.speed_after = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
         a.want_speed = False
-    if a.want_contact and _first_contact(p, s, b):
+    if a.want_contact and _first_contact(p, s.collided[b]):
         _palm_contact(a, p, s, b)
     ph, was = s.phase[b], prev.phase[b]
     if ph >= LIFT and ph != RELEASE and was < LIFT:  # the grasp closed

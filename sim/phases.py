@@ -46,7 +46,10 @@ def advance(p, s, n, b, palm, done):
     ph = s.phase[b]
     n.lift_start[b] = s.lift_start[b]
     copy1(n.arm_target[b], s.arm_target[b])
-    if ph == APPROACH and (s.collided[b, 0] or (p.pinch and _pinch_ready(p, s, b))):
+    if ph == APPROACH and (
+        s.collided[b, 0]  # a pinch: once the object is at its pinch point, or a hand sphere touches it
+        or (p.pinch and (s.collided[b, OBJECT_INDEX] or grasp.at_pinch(p, s.rot[b], s.pos[b])))
+    ):
         ph = CLOSE
     closing = False
     if ph == CLOSE:
@@ -67,12 +70,6 @@ def advance(p, s, n, b, palm, done):
         closing = False
         ph = RELEASE
     return ph, closing
-
-
-@jit(inline=True)
-def _pinch_ready(p, s, b):
-    """A pinch closes once the object is at its pinch point, or a hand sphere already touches it."""
-    return s.collided[b, OBJECT_INDEX] or grasp.at_pinch(p, s.rot[b], s.pos[b])
 
 
 @jit  # not inlined (as sim.step._tracked_motion)
