@@ -21,6 +21,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .buses.base import Reading
 
 DEFAULT_EVERY = 50
 DEFAULT_MAX_TEMPERATURE_C = 60.0
@@ -35,14 +39,14 @@ class HealthLimits:
     max_voltage: float | None = None
 
 
-def problems(limits: HealthLimits, temperatures: Mapping[int, object], volts: Mapping[int, float | None]):
+def problems(limits: HealthLimits, temperatures: Mapping[int, Reading], volts: Mapping[int, float | None]):
     """The servos outside the limits in one health read: [(servo ID, what, value text)]. ``temperatures``:
     {id: Reading}; a reading that is not fresh is skipped, as is a voltage of None."""
     out: list[tuple[int, str]] = []
     for sid, r in temperatures.items():
-        if not getattr(r, "ok", False) or r.value is None:  # type: ignore[attr-defined]
+        if not r.ok or r.value is None:
             continue
-        c = r.value  # type: ignore[attr-defined]
+        c = r.value
         if c > limits.max_temperature:
             out.append((sid, f"temperature {c} °C > health.max_temperature {limits.max_temperature:g} °C"))
         v = volts.get(sid)

@@ -51,3 +51,23 @@ def test_problems_are_the_servos_past_a_limit_and_a_failed_read_is_none():
         (4, "input voltage 5.9 V < health.min_voltage 6 V"),
     ]
     assert problems(limits, {1: _t(40)}, {1: 8.5}) == [(1, "input voltage 8.5 V > health.max_voltage 8.4 V")]
+
+
+def test_a_reading_that_is_not_fresh_is_never_judged_even_with_a_value():
+    # a failed read may carry the last good value (ok=False): a stale 90 °C is not this read's
+    stale = Reading(90, False, None, error="no reply")
+    assert problems(HealthLimits(10, 60.0, 6.0, 8.4), {1: stale}, {1: 1.0}) == []
+
+
+def test_a_servo_without_a_voltage_does_not_end_the_check_of_the_others():
+    limits = HealthLimits(10, 60.0, 6.0, 8.4)
+    temps = {1: _t(30), 2: _t(70), 3: _t(30)}
+    assert problems(limits, temps, {1: None, 2: 7.0, 3: 9.0}) == [
+        (2, "temperature 70 °C > health.max_temperature 60 °C"),
+        (3, "input voltage 9.0 V > health.max_voltage 8.4 V"),
+    ]
+
+
+def test_a_voltage_exactly_at_either_limit_is_inside_the_window():
+    limits = HealthLimits(10, 60.0, 6.0, 8.4)
+    assert problems(limits, {1: _t(30), 2: _t(30)}, {1: 6.0, 2: 8.4}) == []
