@@ -18,7 +18,7 @@ from typing import ClassVar
 from bridge.buses.base import Bus
 from bridge.buses.serialport import UrlPort, collect_replies
 from bridge.errors import BusError
-from bridge.servo_models import Register, from_bytes, to_bytes
+from bridge.servo_models import Register, to_bytes
 
 __all__ = ["SerialSdkBus"]
 
@@ -134,13 +134,10 @@ class SerialSdkBus(Bus):
         return None
 
     # ---------------------------------------------------------------- encoding
+    # Every hook below is called for servos of this bus only (``Bus._check_ids``, ``Bus._plan``): each
+    # has a model, and so its byte order. (``byte_order`` is for the pings of a scan.)
     def _encode(self, sid: int, reg: Register, raw: int) -> list[int]:
-        model = self.servos.get(sid)
-        return list(to_bytes(model, reg, raw) if model else raw.to_bytes(reg.size, self.byte_order))
-
-    def _decode(self, sid: int, data: bytes) -> int:
-        model = self.servos.get(sid)
-        return from_bytes(model, data) if model else int.from_bytes(data, self.byte_order)
+        return list(to_bytes(self.servos[sid], reg, raw))
 
     def _why(self, result: int) -> str:
         sdk = self._sdk()
@@ -159,9 +156,8 @@ class SerialSdkBus(Bus):
             param: list[int] = []
             servos, size = self.servos, reg.size
             for sid, value in raw.items():
-                model = servos.get(sid)
                 param.append(sid)
-                param.extend(value.to_bytes(size, model.byte_order if model else self.byte_order))
+                param.extend(value.to_bytes(size, servos[sid].byte_order))
             result = self._ph.syncWriteTxOnly(self._port, reg.address, size, param, len(param))
         else:
             result = sdk.COMM_NOT_AVAILABLE
@@ -209,14 +205,11 @@ class SerialSdkBus(Bus):
             if sid in got:
                 error, data = got[sid]
                 status_seen[sid] = error  # _record_status
-                model = servos.get(sid)
                 if len(data) != size:
                     out[sid] = None
                     self._record_failure(sid, "reply carried no data")
-                elif model is not None:
-                    out[sid] = int.from_bytes(data, model.byte_order)
                 else:
-                    out[sid] = self._decode(sid, data)
+                    out[sid] = int.from_bytes(data, servos[sid].byte_order)
             else:
                 out[sid] = None
                 self._record_failure(sid, missing[sid])
