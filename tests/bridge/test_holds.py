@@ -229,3 +229,90 @@ def test_a_recording_driven_dry_run_takes_the_sensed_contacts_too(tmp_path):
     angles = {source.rows[k][1][JOINT_INDEX[j]] for k in sensed}
     assert len(angles) <= 3  # held at the measured angle (a hold that ends and comes again moves it)
     assert source.metrics().max_penetration < 1e-3
+
+
+# ---------------------------------------------------------------------- what mutation testing found
+
+
+def test_a_servo_already_holding_does_not_keep_the_next_one_from_holding():
+    hand, holds = _holds()
+    first, later = hand.servo(4), hand.servo(8)  # index_proximal_x, then middle_proximal_x
+    q = np.zeros(len(JOINTS))
+    positions = _fresh(JointMap(hand).to_ticks(q))
+    holds.update(positions, _fresh({first.id: first.load_threshold}), q)
+    events = holds.update(positions, _fresh({first.id: 400.0, later.id: 400.0}), q)
+    assert len(events) == 1 and events[0].startswith(f"contact: servo {later.id}")
+    assert set(holds.holds) == {"index_proximal_x", "middle_proximal_x"}
+
+
+def _tendon_holds():
+    """mock25 with servo 4 pulling a tendon over two flexion joints (index proximal and
+    intermediate; servo 6 left out)."""
+    from dataclasses import replace
+
+    hand = load_hand("mock25")
+    tendon = {"index_proximal_x": 1.0, "index_intermediate_x": 1.0}
+    servos = tuple(replace(s, joints=tendon) if s.id == 4 else s for s in hand.servos if s.id != 6)
+    hand = replace(hand, servos=servos)
+    return hand, ContactHolds(hand, JointMap(hand))
+
+
+def test_a_release_names_the_level_and_every_joint_it_frees():
+    hand, holds = _tendon_holds()
+    servo = hand.servo(4)
+    q = np.zeros(len(JOINTS))
+    positions = _fresh(JointMap(hand).to_ticks(q))
+    assert len(holds.update(positions, _fresh({4: 300.0}), q)) == 2  # one event per joint held
+    assert holds.update(positions, _fresh({4: 149.0}), q) == [
+        f"contact released: {servo.describe()} load 149.0 < 150, index_proximal_x, index_intermediate_x free"
+    ]
+
+
+def test_a_stale_position_with_a_value_is_not_taken_as_measured():
+    hand, holds = _holds()
+    servo = hand.servo(4)
+    jm = JointMap(hand)
+    q = np.zeros(len(JOINTS))
+    q[IDX] = 0.6
+    old = q.copy()
+    old[IDX] = 0.2
+    positions = {sid: Reading(v, False, None, error="no reply") for sid, v in jm.to_ticks(old).items()}
+    holds.update(positions, _fresh({servo.id: servo.load_threshold}), q)
+    assert holds.holds["index_proximal_x"].at == 0.6  # the commanded angle: no fresh measurement
+
+
+def test_a_held_joint_the_source_leaves_unset_does_not_stop_the_other_holds():
+    hand, holds = _holds()
+    q = np.zeros(len(JOINTS))
+    positions = _fresh(JointMap(hand).to_ticks(q))
+    holds.update(positions, _fresh({4: 300.0, 8: 300.0}), q)
+    q[IDX] = np.nan  # the first hold's joint: not commanded this cycle
+    sent = holds.apply(q)
+    assert (
+        np.isnan(sent[IDX])
+        and sent[JOINT_INDEX["middle_proximal_x"]] == holds.holds["middle_proximal_x"].goal
+    )
+    assert set(holds.holds) == {"index_proximal_x", "middle_proximal_x"}
+
+
+def test_a_source_exactly_at_the_open_tolerance_still_holds():
+    from bridge.holds import OPEN_TOL_RAD
+
+    hand, holds = _holds()
+    q = np.zeros(len(JOINTS))
+    q[IDX] = 0.6
+    holds.update(_fresh(JointMap(hand).to_ticks(q)), _fresh({4: 300.0}), q)
+    h = holds.holds["index_proximal_x"]
+    q[IDX] = h.at - OPEN_TOL_RAD
+    assert holds.apply(q)[IDX] == h.goal and "index_proximal_x" in holds.holds
+
+
+def test_the_report_rounds_the_held_angle_to_a_microradian():
+    hand, holds = _holds()
+    q = np.zeros(len(JOINTS))
+    q[IDX] = 0.123456789  # commanded below the measured angle: held at the commanded one
+    measured = q.copy()
+    measured[IDX] = 0.6
+    holds.update(_fresh(JointMap(hand).to_ticks(measured)), _fresh({4: 300.0}), q)
+    assert holds.holds["index_proximal_x"].at == 0.123456789
+    assert holds.report() == {hand.servo(4).describe(): {"index_proximal_x": 0.123457}}
