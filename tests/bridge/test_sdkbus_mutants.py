@@ -16,8 +16,9 @@ from bridge.buses import sdkbus
 from bridge.buses.dynamixel import Dynamixel1Bus, Dynamixel2Bus
 from bridge.buses.feetech import FeetechSCSBus, FeetechSTSBus
 from bridge.buses.registry import bus_class
+from bridge.buses.sdkbus import SerialSdkBus
 from bridge.buses.serialport import UrlPort
-from bridge.errors import BusError
+from bridge.errors import BusError, PortError
 from bridge.servo_models import get_model
 
 OK, TIMEOUT, CORRUPT = scservo_sdk.COMM_SUCCESS, scservo_sdk.COMM_RX_TIMEOUT, scservo_sdk.COMM_RX_CORRUPT
@@ -240,7 +241,9 @@ def test_settling_without_an_open_port_does_nothing(monkeypatch, port):
 # ---------------------------------------------------------------------- opening the port
 
 
-def test_one_port_class_per_sdk_is_made_once_and_shared():
+def test_one_port_class_per_sdk_is_made_once_and_shared(monkeypatch):
+    # a fresh cache: an earlier test in this process may have made the classes already
+    monkeypatch.setattr(SerialSdkBus, "_port_classes", {})
     a = bus_class("feetech-sts")("loop://", 1_000_000, {1: "sts3215"}).open()
     b = bus_class("feetech-scs")("loop://", 1_000_000, {1: "scs0009"}).open()
     c = bus_class("dynamixel2")("loop://", 1_000_000, {1: "xl330-m288"}).open()
@@ -290,3 +293,30 @@ def test_a_reopened_port_counts_its_bytes_from_zero():
             bus._call(bus._sync_write, POS, {1: 1, 2: 2})  # one 14-byte SYNC_WRITE, no reply
             bus._port.echo_seen = False  # loop:// returns it; the echo check is not what is tested
     assert bus.stats.bytes_written == 2 * 14
+
+
+def test_closing_closes_the_port():
+    bus = bus_class("feetech-sts")("loop://", 1_000_000, {1: "sts3215"}).open()
+    port = bus._port
+    bus.close()
+    assert not port.is_open and bus._port is None
+
+
+def test_the_hooks_of_a_bus_never_opened_do_nothing():
+    bus = bus_class("feetech-sts")("/dev/ttyNOPE", 1_000_000, {1: "sts3215"})
+    bus._close()
+    bus._drain()
+    bus._settle()
+    bus._after_io()
+    assert bus._line_problem() is None
+    assert (bus.stats.bytes_written, bus.stats.bytes_read) == (0, 0)
+
+
+def test_an_echo_is_named_with_what_it_means():
+    with bus_class("feetech-sts")("loop://", 1_000_000, {1: "sts3215"}, timeout_s=0.002) as bus:
+        with pytest.raises(PortError) as err:
+            bus.ping(1, retries=0)
+    assert str(err.value) == (
+        "port loop://: an echo came back: the port returns the packets sent to it (a loopback such as "
+        "loop://, or a half-duplex adapter without echo suppression); no servo answer can be told apart"
+    )
