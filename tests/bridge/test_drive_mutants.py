@@ -917,3 +917,170 @@ def test_bus_for_gives_the_calibrated_ranges_and_the_retries():
     assert bus.safe_ranges == {s.id: (s.calibration.min, s.calibration.max) for s in hand.servos}
     assert bus.retries == 2
     assert bus_for(hand, "hand", retries=0).retries == 0
+
+
+# ---------------------------------------------------------------------- servo health, the log's rows
+
+
+def _health_driver(
+    hand_name="mock25", every=3, config=None, log=None, n=12, source=None, obstacle=None, **limits
+):
+    """A Driver on mock buses (one bus) with the hand's health limits set (every ``every`` cycles)."""
+    from dataclasses import replace
+
+    from bridge.health import HealthLimits
+
+    hand = load_hand(hand_name).with_mock_buses()
+    hand = replace(hand, health=HealthLimits(every=every, **limits))
+    clock = ManualClock()
+    buses = {name: bus_for(hand, name, clock=clock, obstacle=obstacle) for name in hand.buses}
+    source = source or ReplaySource(_targets(n), DT)
+    driver = Driver(hand, buses, source, config=config, log=log, clock=clock, sleep=clock.advance)
+    (bus,) = buses.values()
+    return driver, bus
+
+
+def _heat(bus, sid, celsius=None, decivolts=None):
+    """Set what the mock servo's read-only health registers read (as its firmware would)."""
+    if celsius is not None:
+        bus._set(sid, "present_temperature", celsius)
+    if decivolts is not None:
+        bus._set(sid, "present_input_voltage", decivolts)
+
+
+def test_a_servo_past_a_health_limit_stops_naming_it_and_the_reading():
+    driver, bus = _health_driver(max_temperature=50.0)
+    bus.open()
+    _heat(bus, 6, celsius=70)
+    with pytest.raises(DriveFaultError) as err:
+        driver._check_servo_health(*driver._read_health())
+    assert (
+        str(err.value)
+        == f"{driver.hand.servo(6).describe()}: temperature 70 °C > health.max_temperature 50 °C"
+    )
+    assert err.value.servo_id == 6
+
+
+def test_health_warnings_are_said_once_per_servo_and_kind_whatever_the_value():
+    driver, bus = _health_driver(config=DriveConfig(on_fault="warn"), max_temperature=50.0, min_voltage=6.0)
+    bus.open()
+    _heat(bus, 6, celsius=70)
+    _heat(bus, 7, celsius=55)
+    for sid in driver.hand.ids:
+        _heat(bus, sid, decivolts=70)
+    d6, d7 = driver.hand.servo(6).describe(), driver.hand.servo(7).describe()
+    assert driver._check_servo_health(*driver._read_health()) == (
+        f"{d6}: temperature 70 °C > health.max_temperature 50 °C (continuing: on_fault=warn); "
+        f"{d7}: temperature 55 °C > health.max_temperature 50 °C (continuing: on_fault=warn)"
+    )
+    _heat(bus, 6, celsius=71)  # hotter still: the same kind, not said again
+    assert driver._check_servo_health(*driver._read_health()) == ""
+    _heat(bus, 6, decivolts=50)  # another kind on the same servo: said
+    assert driver._check_servo_health(*driver._read_health()) == (
+        f"{d6}: input voltage 5.0 V < health.min_voltage 6 V (continuing: on_fault=warn)"
+    )
+    assert len(driver.result.warnings) == 3
+
+
+def test_health_is_read_for_the_hands_servos_only():
+    driver = _unit_driver(extra_servo=True)
+    for bus in driver.buses.values():
+        bus.open()
+    temperatures, volts = driver._read_health()
+    assert set(temperatures) == set(volts) == set(driver.hand.ids)
+
+
+class _Rows:
+    """A drive log that keeps the records; with ``keep``, it also decides which rows are built."""
+
+    def __init__(self, keep=None):
+        self.records, self.asked = [], []
+        if keep is not None:
+
+            def ask(phase, event):
+                self.asked.append((phase, event))
+                return keep(phase, event)
+
+            self.keep = ask
+
+    def write(self, rec):
+        self.records.append(rec)
+
+
+def test_health_is_read_and_logged_every_n_cycles_of_the_trajectory():
+    log = _Rows()
+    driver, bus = _health_driver(every=3, log=log, n=12)
+    bus.open()
+    _heat(bus, 6, celsius=41, decivolts=72)
+    result = driver.run()
+    rows = [r for r in log.records if r.phase == "close"]
+    assert len(rows) == result.cycles == 12
+    read = [i for i, r in enumerate(rows) if r.temperatures is not None]
+    assert read == [2, 5, 8, 11]  # the 3rd, 6th, ... cycle
+    assert all(rows[i].volts is not None for i in read)
+    assert all(r.volts is None for i, r in enumerate(rows) if i not in read)
+    assert rows[2].temperatures[6] == 41 and rows[2].volts[6] == pytest.approx(7.2)
+    assert set(rows[2].temperatures) == set(driver.hand.ids)
+
+
+def test_a_servo_that_heats_up_during_the_run_stops_it():
+    def hook(k):
+        if k == 5:
+            _heat(bus, 6, celsius=70)
+
+    source = Hooked(ReplaySource(_targets(30), DT), hook)
+    driver, bus = _health_driver(every=2, max_temperature=50.0, source=source)
+    with pytest.raises(DriveFaultError, match=r"temperature 70 °C > health.max_temperature 50 °C"):
+        driver.run()
+    assert driver.result.stopped_by == "fault" and driver.result.cycles < 30
+
+
+def test_a_log_that_leaves_rows_out_is_asked_each_cycle_and_its_rows_are_not_built():
+    log = _Rows(keep=lambda phase, event: phase == "ramp")
+    driver, _ = _health_driver(log=log, n=8)
+    result = driver.run()
+    assert [r.phase for r in log.records] == ["ramp"] * result.ramp_cycles
+    assert log.asked[-8:] == [("close", "")] * 8  # each cycle's phase and event
+    assert ("ramp", "") in log.asked
+
+
+def test_the_rows_count_the_limits_and_ramp_rows_none():
+    log = _Rows()
+    source = ReplaySource(_targets(20, hi=3.0), DT)  # beyond the joint's upper limit
+    driver, _ = _health_driver(log=log, source=source)
+    result = driver.run()
+    ramp = [r for r in log.records if r.phase == "ramp"]
+    rows = [r for r in log.records if r.phase == "close"]
+    assert ramp and all(r.limits == 0 for r in ramp)
+    assert sum(r.limits for r in rows) == result.limit_events > 0
+
+
+def test_the_measured_joints_are_the_solution_closest_to_the_command():
+    from bridge.jointmap import JointMap
+
+    log = _Rows()
+    source = ReplaySource(_targets(20, joint="index_intermediate_x", hi=0.6), DT)
+    driver, _ = _health_driver(hand_name="tendon5", log=log, source=source)
+    driver.run()
+    jm = JointMap(driver.hand)
+    rows = [r for r in log.records if r.phase == "close"]
+    differs = False
+    for r in rows:
+        want = jm.to_joints(r.positions, default=np.asarray(r.q))
+        assert np.allclose(r.q_meas, want, equal_nan=True)
+        differs |= not np.allclose(want, jm.to_joints(r.positions), equal_nan=True)
+    assert differs  # the command decides the solution: not the least-norm one
+
+
+def test_the_result_names_the_contacts_the_hand_sensed():
+    from bridge.jointmap import JointMap
+
+    hand = load_hand("mock25")
+    sid = hand.servos_of_joint("index_proximal_x")[0].id
+    q = np.zeros(len(JOINTS))
+    q[JOINT_INDEX["index_proximal_x"]] = 0.3
+    block = JointMap(hand).to_ticks(q)[sid]  # an object in the way at 0.3 rad
+    driver, _ = _health_driver(n=60, obstacle=lambda proposed: {sid: block})
+    result = driver.run()
+    assert result.sensed_contacts == driver.holds.report()
+    assert list(result.sensed_contacts) == [driver.hand.servo(sid).describe()]
