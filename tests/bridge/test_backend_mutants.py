@@ -278,3 +278,69 @@ def test_a_single_write_records_the_status_or_the_failure():
     bus = _writer_bus(result=D_TIMEOUT)
     assert bus._write(2, GOAL, 2048) is False
     assert bus._failure_seen == {2: "no reply (timeout)"} and bus._status_seen == {}
+
+
+# ---------------------------------------------------------------------- Feetech broadcast ping
+
+
+class _Port:
+    """The port's side of a broadcast ping: the SDK's busy flag and the packet timeout set."""
+
+    def __init__(self):
+        self.is_using, self.timeouts = True, []
+
+    def setPacketTimeout(self, ms):
+        self.timeouts.append(ms)
+
+
+class _Broadcast(_Handler):
+    """The PING to 0xFE goes out (``tx``); then ``statuses`` come back in turn, then a timeout. Each
+    servo found is then pinged on its own (``_Handler``); those in ``silent`` do not answer that."""
+
+    def __init__(self, tx=OK, statuses=(), silent=()):
+        super().__init__()
+        self.tx, self.statuses, self.silent, self.packets = tx, list(statuses), set(silent), []
+
+    def txPacket(self, port, packet):
+        self.packets.append(list(packet))
+        return self.tx
+
+    def rxPacket(self, port):
+        return self.statuses.pop(0) if self.statuses else ([], TIMEOUT)
+
+    def txRxPacket(self, port, packet):
+        if packet[2] in self.silent:
+            self.sent.append(list(packet))
+            return [], TIMEOUT, 0
+        return super().txRxPacket(port, packet)
+
+
+def _ping_status(sid, data=()):
+    body = [sid, len(data) + 2, 0, *data]
+    return [0xFF, 0xFF, *body, ~sum(body) & 0xFF], OK
+
+
+def test_a_feetech_broadcast_ping_finds_the_ids_that_answer_then_asks_each_its_model():
+    statuses = [
+        _ping_status(7),
+        _ping_status(3),
+        _ping_status(5, [1]),
+        _ping_status(6, [1, 2]),
+        _ping_status(9),
+    ]
+    bus = FeetechSTSBus("/dev/ttyNOPE", 1_000_000, {3: "sts3215"})
+    bus._ph, bus._port = _Broadcast(statuses=statuses, silent={9}), _Port()
+    assert bus._broadcast_ping() == {3: 0x0309, 7: 0x0309}  # 9 found, but silent on its own ping
+    (packet,) = bus._ph.packets
+    assert packet[2:5] == [0xFE, 2, 0x01]  # PING to the broadcast ID
+    assert bus._port.timeouts == [6 * 254]  # room for every ID's status
+    assert bus._port.is_using is False
+    assert [p[2] for p in bus._ph.sent] == [3, 7, 9]  # each found ID pinged, in order
+    assert bus.stats.packets_sent == 3 + 2  # the three PINGs, and the READs of the two that answered
+
+
+def test_a_feetech_broadcast_ping_that_cannot_be_sent_finds_nothing_and_frees_the_port():
+    bus = FeetechSTSBus("/dev/ttyNOPE", 1_000_000, {3: "sts3215"})
+    bus._ph, bus._port = _Broadcast(tx=scservo_sdk.COMM_TX_FAIL, statuses=[_ping_status(3)]), _Port()
+    assert bus._broadcast_ping() == {}
+    assert bus._port.is_using is False and bus._port.timeouts == [] and bus._ph.sent == []
