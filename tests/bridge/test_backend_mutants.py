@@ -334,7 +334,7 @@ def test_a_feetech_broadcast_ping_finds_the_ids_that_answer_then_asks_each_its_m
     (packet,) = bus._ph.packets
     assert packet[2:5] == [0xFE, 2, 0x01]  # PING to the broadcast ID
     assert bus._port.timeouts == [6 * 254]  # room for every ID's status
-    assert bus._port.is_using is False
+    assert not bus._port.is_using  # the SDK's busy flag cleared
     assert [p[2] for p in bus._ph.sent] == [3, 7, 9]  # each found ID pinged, in order
     assert bus.stats.packets_sent == 3 + 2  # the three PINGs, and the READs of the two that answered
 
@@ -343,4 +343,4 @@ def test_a_feetech_broadcast_ping_that_cannot_be_sent_finds_nothing_and_frees_th
     bus = FeetechSTSBus("/dev/ttyNOPE", 1_000_000, {3: "sts3215"})
     bus._ph, bus._port = _Broadcast(tx=scservo_sdk.COMM_TX_FAIL, statuses=[_ping_status(3)]), _Port()
     assert bus._broadcast_ping() == {}
-    assert bus._port.is_using is False and bus._port.timeouts == [] and bus._ph.sent == []
+    assert not bus._port.is_using and bus._port.timeouts == [] and bus._ph.sent == []
