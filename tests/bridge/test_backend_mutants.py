@@ -344,3 +344,18 @@ def test_a_feetech_broadcast_ping_that_cannot_be_sent_finds_nothing_and_frees_th
     bus._ph, bus._port = _Broadcast(tx=scservo_sdk.COMM_TX_FAIL, statuses=[_ping_status(3)]), _Port()
     assert bus._broadcast_ping() == {}
     assert not bus._port.is_using and bus._port.timeouts == [] and bus._ph.sent == []
+
+
+def test_a_dynamixel_broadcast_ping_gives_each_ids_model_number():
+    class Pinger:
+        def __init__(self):
+            self.ports = []
+
+        def broadcastPing(self, port):
+            self.ports.append(port)
+            return {3: [1200, 52], 1: [1060, 40]}, D_OK  # {id: [model number, firmware]}
+
+    bus = _dxl2()
+    bus._ph = Pinger()
+    assert bus._broadcast_ping() == {1: 1060, 3: 1200}
+    assert bus._ph.ports == [bus._port]
