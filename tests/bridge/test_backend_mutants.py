@@ -300,12 +300,14 @@ class _Broadcast(_Handler):
     def __init__(self, tx=OK, statuses=(), silent=()):
         super().__init__()
         self.tx, self.statuses, self.silent, self.packets = tx, list(statuses), set(silent), []
+        self.waits = 0
 
     def txPacket(self, port, packet):
-        self.packets.append(list(packet))
+        self.packets.append((port, list(packet)))
         return self.tx
 
     def rxPacket(self, port):
+        self.waits += 1
         return self.statuses.pop(0) if self.statuses else ([], TIMEOUT)
 
     def txRxPacket(self, port, packet):
@@ -331,8 +333,9 @@ def test_a_feetech_broadcast_ping_finds_the_ids_that_answer_then_asks_each_its_m
     bus = FeetechSTSBus("/dev/ttyNOPE", 1_000_000, {3: "sts3215"})
     bus._ph, bus._port = _Broadcast(statuses=statuses, silent={9}), _Port()
     assert bus._broadcast_ping() == {3: 0x0309, 7: 0x0309}  # 9 found, but silent on its own ping
-    (packet,) = bus._ph.packets
-    assert packet[2:5] == [0xFE, 2, 0x01]  # PING to the broadcast ID
+    ((port, packet),) = bus._ph.packets
+    assert port is bus._port and packet[2:5] == [0xFE, 2, 0x01]  # PING to the broadcast ID, on its port
+    assert bus._ph.waits == len(statuses) + 1  # every status, then one timeout ends the wait
     assert bus._port.timeouts == [6 * 254]  # room for every ID's status
     assert not bus._port.is_using  # the SDK's busy flag cleared
     assert [p[2] for p in bus._ph.sent] == [3, 7, 9]  # each found ID pinged, in order
