@@ -1094,3 +1094,36 @@ def test_a_new_hardware_fault_on_a_servo_already_warned_is_said_too():
         f"{d11}: hardware fault overload (continuing: on_fault=warn)"
     )
     assert driver._check_health({11: _reading(fault="overload")}, {}, 1.2) == ""
+
+
+def test_a_hold_servo_is_named_as_holding():
+    from test_extra_servos import HAND
+
+    from bridge.handfile import parse_hand
+
+    hand = parse_hand(HAND, "hand.yaml").with_mock_buses()
+    clock = ManualClock()
+    buses = {name: bus_for(hand, name, clock=clock) for name in hand.buses}
+    driver = Driver(hand, buses, ReplaySource(_targets(), DT), clock=clock, sleep=clock.advance)
+    assert driver.joints_of(3) == "(hold)" and driver.joints_of(2) == "index_proximal_x"
+
+
+def test_a_setup_that_fails_stops_naming_the_servo_and_its_joints(monkeypatch):
+    from bridge import servo_setup
+
+    calls = []
+
+    def failing(bus, servos):
+        calls.append((bus, servos))
+        raise servo_setup.SetupError("servo 12: return_delay_time reads 250, not 0", servo_id=12)
+
+    monkeypatch.setattr(servo_setup, "apply_setup", failing)
+    driver = _unit_driver()
+    (name, bus) = next(iter(driver.buses.items()))
+    bus.open()
+    with pytest.raises(DriveFaultError) as err:
+        driver._setup()
+    assert calls == [(bus, driver.hand.servos_on(name))]
+    assert str(err.value) == "servo 12: return_delay_time reads 250, not 0"  # the setup's own words
+    assert err.value.servo_id == 12 and err.value.joint == "index_proximal_x+index_proximal_y"
+    assert isinstance(err.value.__cause__, servo_setup.SetupError)
