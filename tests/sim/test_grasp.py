@@ -12,7 +12,7 @@ import pytest
 from numpy.testing import assert_allclose
 from records import par, vec
 
-from sim import forces, grasp
+from sim import grasp
 from sim.infra.errors import ConfigError
 from sim.infra.paths import config_dir
 from sim.kinematics import FINGER_Q0, FLEXION_INDEX, local_positions
@@ -71,29 +71,6 @@ def test_the_aim_error_of_a_pinch_is_measured_to_its_aim_point():
     )
     power = grasp.aim_error(par(pinch=False, pinch_point=P), np.eye(3), palm, obj)
     assert power == pytest.approx(math.atan2(math.sqrt(0.0005), 0.3), rel=1e-12)
-
-
-def _approach(p, aim, goal, forward=(0, 0, 1)):
-    out = np.full(3, np.nan)
-    forces.approach_force(
-        p, vec(*forward), vec(0, 0, 0), vec(0, 0, 0), vec(*aim), vec(*goal), vec(0, 0, 0), out
-    )
-    return out
-
-
-def test_a_pinch_approach_goes_all_the_way_to_its_goal_a_power_one_stops_at_the_surface():
-    # 4 mm to go, from rest: 0.5·0.004/0.01 = 0.2 m/s (under the 0.25 top), F = 1 kg·0.2/0.01 = 20 N
-    pinch = par(pinch=True, rotation_paper=True, palm_mass=1.0)
-    assert_allclose(_approach(pinch, (0, 0, 0.1), (0, 0, 0.004)), [0, 0, 20.0], atol=1e-12)
-    power = par(pinch=False, rotation_paper=True, palm_mass=1.0)  # 4 mm is inside the palm's reach
-    assert_allclose(_approach(power, (0, 0, 0.004), (0, 0, 0.004)), [0, 0, 0], atol=0)
-
-
-def test_a_pinch_approach_slows_by_how_far_the_aim_point_is_off_its_forward_axis():
-    # the aim point 45° off forward: top speed 0.25·cos 45°; the goal 1 m away along z
-    p = par(pinch=True, rotation_paper=False, palm_mass=1.0, approach_speed=0.25)
-    out = _approach(p, (0.1, 0, 0.1), (0, 0, 1.0))
-    assert_allclose(out, [0, 0, 0.25 * math.sqrt(0.5) / 0.01], rtol=1e-12)
 
 
 # ---------------------------------------------------------------------- the choice, from geometry

@@ -338,6 +338,59 @@ def _approach(p, forward=(0, 0, 1), palm=(0, 0, 0), vp=(0, 0, 0), obj=(0.3, 0, 0
     return out
 
 
+def _pinch_approach(p, aim, goal, forward=(0, 0, 1)):
+    out = np.full(3, np.nan)
+    forces.approach_force(
+        p, vec(*forward), vec(0, 0, 0), vec(0, 0, 0), vec(*aim), vec(*goal), vec(0, 0, 0), out
+    )
+    return out
+
+
+def test_a_pinch_approach_goes_all_the_way_to_its_goal_a_power_one_stops_at_the_surface():
+    # 4 mm to go, from rest: 0.5·0.004/0.01 = 0.2 m/s (under the 0.25 top), F = 1 kg·0.2/0.01 = 20 N
+    pinch = par(pinch=True, rotation_paper=True, palm_mass=1.0)
+    assert_allclose(_pinch_approach(pinch, (0, 0, 0.1), (0, 0, 0.004)), [0, 0, 20.0], atol=1e-12)
+    power = par(pinch=False, rotation_paper=True, palm_mass=1.0)  # 4 mm is inside the palm's reach
+    assert_allclose(_pinch_approach(power, (0, 0, 0.004), (0, 0, 0.004)), [0, 0, 0], atol=0)
+
+
+def test_a_pinch_approach_slows_by_how_far_the_aim_point_is_off_its_forward_axis():
+    # the aim point 45° off forward: top speed 0.25·cos 45°; the goal 1 m away along z
+    p = par(pinch=True, rotation_paper=False, palm_mass=1.0, approach_speed=0.25)
+    out = _pinch_approach(p, (0.1, 0, 0.1), (0, 0, 1.0))
+    assert_allclose(out, [0, 0, 0.25 * math.sqrt(0.5) / 0.01], rtol=1e-12)
+
+
+def test_a_pinch_approach_facing_and_distance_come_from_the_predicted_aim_and_goal_points():
+    """Every term of the predicted points counts: the palm at (0.1, 0.2, 0.3) moving at (1, 2, 3) m/s
+    and the object at (−2, 1, 4) m/s move 1 cm-scale amounts in the 0.01 s step."""
+    p = par(pinch=True, rotation_paper=False, palm_mass=1.0, approach_speed=0.25)
+    palm, vp, vo = vec(0.1, 0.2, 0.3), vec(1, 2, 3), vec(-2, 1, 4)
+    shift = palm + 0.01 * vp - 0.01 * vo  # a point x is predicted at x + vo·dt − (palm + vp·dt)
+    # the aim point predicted at (0.3, 0.4, 1.2) from the palm: |A| = 1.3, facing 12/13, top 0.25·12/13
+    aim = vec(0.3, 0.4, 1.2) + shift
+    # the goal predicted at (0, 0.3, 0.4): 0.5 m, so the top speed binds: v = (0, 0.6, 0.8)·3/13
+    out = np.full(3, np.nan)
+    forces.approach_force(p, vec(0, 0, 1), palm, vp, aim, vec(0, 0.3, 0.4) + shift, vo, out)
+    v = np.array([0.0, 0.6, 0.8]) * 0.25 * 12 / 13
+    assert_allclose(out, (v - vp) / 0.01, rtol=1e-12)
+    # the goal predicted 3 mm away, (0, 1.8, 2.4) mm: the distance binds, 0.5·0.003/0.01 = 0.15 m/s,
+    # all the way to it (a power grasp would stop r_palm + r_o = 8 cm short: no speed at all)
+    forces.approach_force(p, vec(0, 0, 1), palm, vp, aim, vec(0, 0.0018, 0.0024) + shift, vo, out)
+    assert_allclose(out, (np.array([0.0, 0.6, 0.8]) * 0.15 - vp) / 0.01, rtol=1e-12)
+    forces.approach_force(
+        par(pinch=False, rotation_paper=False),
+        vec(0, 0, 1),
+        palm,
+        vp,
+        aim,
+        vec(0, 0.0018, 0.0024) + shift,
+        vo,
+        out,
+    )
+    assert_allclose(out, -vp / 0.01 * par()["palm_mass"], rtol=1e-12)
+
+
 def test_approach_at_full_speed_as_the_paper_moves():
     p = par(palm_mass=2.0, rotation_paper=True)
     # 0.5 m away along (0.6, 0, 0.8): 0.25 m/s toward it from rest, 2·(0.15, 0, 0.2)/0.01
