@@ -256,14 +256,14 @@ def set_calibration_in_text(text: str, servo_id: int, values: Mapping[str, int])
     servos = _child(root, "servos")
     if not isinstance(servos, yaml.SequenceNode):
         raise HandFileError("no 'servos' list in the hand file")
-    cal = item = None
+    found = cal = None
     for item in servos.value:
         sid = _child(item, "id")
         if isinstance(sid, yaml.ScalarNode) and sid.value.strip() == str(servo_id):
-            cal = _child(item, "calibration")
+            found, cal = item, _child(item, "calibration")
             break
-    if cal is None and isinstance(item, yaml.MappingNode) and _is_block(text, item):
-        return _insert_calibration(text, servo_id, item, values)
+    if cal is None and isinstance(found, yaml.MappingNode) and _is_block(text, found):
+        return _insert_calibration(text, servo_id, found, values)
     if not isinstance(cal, yaml.MappingNode):
         raise HandFileError(f"servo {servo_id} with a calibration mapping not found in the hand file")
     edits = []

@@ -288,3 +288,59 @@ def test_unparsable_text_and_a_missing_servos_list_are_hand_file_errors():
     for text in ("name: x\n", "servos: {id: 3}\n"):
         with pytest.raises(HandFileError, match=r"^no 'servos' list in the hand file$"):
             set_calibration_in_text(text, 3, {"zero": 1})
+
+
+# -- a servo that had no calibration: the line is added -------------------------------------------
+
+_NOMINAL = (
+    "servos:\n  - id: 3\n    model: xl330\n    joints: {index_proximal_x: 1}\n  - id: 4\n    model: xl330\n"
+)
+_FOUR = {"zero": 500, "direction": -1, "min": 250, "max": 760}
+
+
+def test_a_whole_calibration_line_is_added_after_the_servos_last_key_at_its_indentation():
+    out = set_calibration_in_text(_NOMINAL, 3, _FOUR)
+    assert out == (
+        "servos:\n  - id: 3\n    model: xl330\n    joints: {index_proximal_x: 1}\n"
+        "    calibration: {zero: 500, direction: -1, min: 250, max: 760}\n"
+        "  - id: 4\n    model: xl330\n"
+    )
+    # the last servo, at the end of a text without a final newline
+    last = set_calibration_in_text(_NOMINAL.rstrip("\n"), 4, _FOUR)
+    assert last.endswith(
+        "  - id: 4\n    model: xl330\n    calibration: {zero: 500, direction: -1, min: 250, max: 760}"
+    )
+
+
+def test_the_line_goes_after_a_nested_block_value_not_inside_it():
+    text = "servos:\n  - id: 3\n    joints:\n      index_proximal_x: 1\n\n  - id: 4\n"
+    out = set_calibration_in_text(text, 3, _FOUR)
+    assert out == (
+        "servos:\n  - id: 3\n    joints:\n      index_proximal_x: 1\n"
+        "    calibration: {zero: 500, direction: -1, min: 250, max: 760}\n\n  - id: 4\n"
+    )
+
+
+@pytest.mark.parametrize("left_out", ["zero", "direction", "min", "max"])
+def test_a_new_calibration_needs_all_four_numbers_and_names_the_missing(left_out):
+    values = {k: v for k, v in _FOUR.items() if k != left_out}
+    with pytest.raises(HandFileError) as err:
+        set_calibration_in_text(_NOMINAL, 3, values)
+    assert str(err.value) == f"servo 3 has no calibration yet: {left_out} must be given"
+    with pytest.raises(HandFileError, match="servo 3 has no calibration yet: min, max must be given"):
+        set_calibration_in_text(_NOMINAL, 3, {"zero": 1, "direction": 1})
+
+
+def test_a_servo_not_in_the_text_is_an_error_not_another_servos_calibration():
+    # (before: the loop's last servo, 4, got servo 9's numbers)
+    with pytest.raises(HandFileError) as err:
+        set_calibration_in_text(_NOMINAL, 9, _FOUR)
+    assert str(err.value) == "servo 9 with a calibration mapping not found in the hand file"
+
+
+def test_a_flow_style_servo_gets_no_line_inserted():
+    text = "servos:\n  - {id: 3, model: xl330}\n"
+    with pytest.raises(HandFileError, match="servo 3 with a calibration mapping not found"):
+        set_calibration_in_text(text, 3, _FOUR)
+    with pytest.raises(HandFileError, match="cannot parse hand file"):
+        set_calibration_in_text("servos: [\n", 3, _FOUR)
