@@ -87,6 +87,7 @@ MODULES: dict[str, tuple[str, ...]] = {
     "bridge/jointmap.py": (
         "tests/bridge/test_jointmap.py",
         "tests/bridge/test_jointmap_mutants.py",
+        "tests/bridge/test_extra_servos.py",
         "tests/bridge/test_drive.py",
         "tests/bridge/test_safety_mutants.py",
     ),

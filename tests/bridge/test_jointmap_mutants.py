@@ -339,3 +339,48 @@ def test_index_maps_servo_ids_to_rows_and_messages_list_every_servo_and_joint():
         SafetyError, match="non-finite target for index_proximal_x, index_proximal_y and no goal"
     ):
         pair.clamp(q)
+
+
+# -- the inverse map at once (to_joints_array), from the joint map's second mutation run -----------
+
+IPX, MPX = JOINT_INDEX["index_proximal_x"], JOINT_INDEX["middle_proximal_x"]
+
+
+def test_ticks_to_angles_undoes_angles_to_ticks_whatever_the_direction_and_zero():
+    jm = JointMap(_two())  # servo 5 turns the other way
+    angles = np.array([0.3, -0.7])
+    ticks = jm.angles_to_ticks(angles)
+    assert_close = np.testing.assert_allclose
+    assert_close(ticks, [2048 + 0.3 / RPT, 2048 + 0.7 / RPT], rtol=1e-12)
+    assert_close(jm.ticks_to_angles(ticks), angles, rtol=1e-12)
+    assert_close(jm.ticks_to_angles(np.array([2048 + 100, 2048 + 100])), [100 * RPT, -100 * RPT], rtol=1e-12)
+
+
+def test_a_default_with_unknown_joints_still_solves_the_mapped_ones():
+    jm = JointMap(_two())
+    default = np.full(len(JOINTS), np.nan)
+    default[IPX], default[MPX] = 0.1, 0.1
+    q = jm.to_joints_array(np.array([2048 + 0.5 / RPT, 2048 - 0.25 / RPT]), default)
+    assert q[IPX] == pytest.approx(0.5, abs=1e-12) and q[MPX] == pytest.approx(0.25, abs=1e-12)
+    unmapped = np.ones(len(JOINTS), dtype=bool)
+    unmapped[[IPX, MPX]] = False
+    assert np.isnan(q[unmapped]).all()  # the default's own unknowns stay unknown
+
+
+def test_a_servo_without_a_value_leaves_its_joints_unknown_and_the_others_solved_exactly():
+    jm = JointMap(_two())
+    default = np.full(len(JOINTS), 0.1)
+    q = jm.to_joints_array(np.array([2048 + 0.5 / RPT, np.nan]), default)
+    assert q[IPX] == pytest.approx(0.5, abs=1e-12)  # from its ticks, not the default
+    assert np.isnan(q[MPX])
+    rest = np.ones(len(JOINTS), dtype=bool)
+    rest[[IPX, MPX]] = False
+    assert (q[rest] == 0.1).all()
+
+
+def test_whole_number_float_previous_goals_exactly_on_the_tick_limits_are_no_event():
+    jm = JointMap(_two())
+    q = np.zeros(len(JOINTS))
+    q[IPX] = -1.0  # below the joint limit: tick 2048
+    on = jm.limit(q, {4: 1000.0, 5: np.int64(3000)}, 0.01)  # the careful path: not plain ints
+    assert [e.kind for e in on.events] == ["joint", "speed", "speed"]
