@@ -344,3 +344,8 @@ def test_a_flow_style_servo_gets_no_line_inserted():
         set_calibration_in_text(text, 3, _FOUR)
     with pytest.raises(HandFileError, match="cannot parse hand file"):
         set_calibration_in_text("servos: [\n", 3, _FOUR)
+
+
+def test_a_servo_of_one_key_gets_the_line_at_that_keys_indentation():
+    out = set_calibration_in_text("servos:\n  - id: 3\n", 3, _FOUR)
+    assert out == "servos:\n  - id: 3\n    calibration: {zero: 500, direction: -1, min: 250, max: 760}\n"
