@@ -354,3 +354,28 @@ def test_torque_off_all_says_which_servos_did_not_acknowledge_and_when_the_port_
     assert [f.servo_id for f in failures] == [1, 2]
     assert all(type(f).__name__ == "PortError" for f in failures)
     assert str(failures[0]).startswith("servo 1: torque not turned off: ")
+
+
+# -- from the bus base's mutation run on today's code ---------------------------------------------
+
+
+def test_a_servo_fault_travels_with_its_load_reading_as_with_its_position():
+    bus = _bus()
+    bus.set_fault(1, "overload")
+    positions, loads = bus.read_present(loads=[1, 2])
+    assert positions[1].ok and loads[1].ok
+    assert positions[1].fault == loads[1].fault and "overload" in str(loads[1].fault)
+    assert loads[2].fault is None
+    assert bus.read_loads([1])[1].fault == positions[1].fault
+
+
+def test_a_torque_off_that_fails_with_a_non_bus_error_is_reported_as_bus_errors_per_servo():
+    bus = _bus()
+
+    def broken(register, values):
+        raise RuntimeError("the SDK fell over")
+
+    bus._write_each = broken
+    failures = bus.torque_off_all()
+    assert [(type(f), f.servo_id) for f in failures] == [(BusError, 1), (BusError, 2)]
+    assert str(failures[1]) == "servo 2: torque not turned off: the SDK fell over"
