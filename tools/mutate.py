@@ -107,6 +107,10 @@ MODULES: dict[str, tuple[str, ...]] = {
         "tests/bridge/test_jointmap.py",
         "tests/bridge/test_safety_mutants.py",
         "tests/bridge/test_handfile_mutants.py",
+        # the sections validated since: health, servo models and setup, follow and hold servos
+        "tests/bridge/test_handfile_health.py",
+        "tests/bridge/test_handfile_models.py",
+        "tests/bridge/test_extra_servos.py",
     ),
     "bridge/calibration.py": ("tests/bridge/test_calibration.py", "tests/bridge/test_calibration_mutants.py"),
     # the step's physics: force transfer, contact, integration (run as plain Python, see _SIM_ENV)
