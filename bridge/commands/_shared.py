@@ -414,6 +414,13 @@ def close_log(log, **meta: Any) -> None:
             raise
 
 
+def grasp_meta(source) -> dict[str, Any]:
+    """For the sidecar: the grasp a simulated run chose (``sim.grasp``; nothing for a replay), from
+    the model the run built."""
+    grasps = getattr(getattr(source, "model", None), "grasps", ())
+    return grasps[0].as_dict() if grasps else {}
+
+
 def read_reports(buses: dict) -> dict[str, Any]:
     """For the sidecar: how each bus read its servos (``Bus.read_report``: the ``sync_read`` setting,
     the scheme chosen -- fast, sync, single or mixed -- and what the ``auto`` probe found)."""
@@ -457,10 +464,7 @@ def log_meta(hand, scenario=None, **extra: Any) -> dict[str, Any]:
         },
     }
     if scenario is not None:
-        from sim.model import grasp_choice
-
         meta["scenario"] = scenario.flat()
-        meta.update(grasp_choice(scenario).as_dict())
     meta.update(extra)
     return meta
 

@@ -83,7 +83,12 @@ def run(args: argparse.Namespace) -> int:
             started = time.perf_counter()
             result = driver.run()
         finally:
-            _shared.close_log(log, stopped_by=driver.result.stopped_by, reads=_shared.read_reports(buses))
+            _shared.close_log(
+                log,
+                stopped_by=driver.result.stopped_by,
+                reads=_shared.read_reports(buses),
+                **_shared.grasp_meta(source),
+            )
         rows = log.rows
     totals = _shared.run_totals(result, log, time.perf_counter() - started)
     summary = {
