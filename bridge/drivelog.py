@@ -31,18 +31,23 @@ skipped), as a LogFormatError.
 
 from __future__ import annotations
 
+import csv
+import io
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from sim import __version__
-from sim.infra.csvlog import CsvLogWriter
+from sim.infra.csvlog import cell_text
 from sim.infra.errors import ConfigError
 from sim.motion.jointcsv import MAX_ROW_GAP_S, Targets, read_joint_csv
 from sim.names import JOINTS
 
 from .errors import LogFormatError
+from .formats.csvlines import LineCsvLogWriter
 
 __all__ = ["MAX_ROW_GAP_S", "CycleRecord", "DriveLogWriter", "Targets", "columns", "read_targets"]
 
@@ -107,10 +112,14 @@ class DriveLogWriter:
         meta = {"format": FORMAT, "version": __version__, **meta}
         cols = columns(self.servo_ids, self.measured_joints)
         if make_writer is None:
-            self._w = CsvLogWriter(path, cols, meta, what="drive log", **options)
+            self._w = LineCsvLogWriter(path, cols, meta, what="drive log", **options)
         else:
             self._w = make_writer(cols, meta)
         self._measured = measured
+        # a writer that takes a formatted row (``bridge.formats.csvlines``) gets ``line``'s text
+        self._write_line = getattr(self._w, "write_line", None) if measured is None else None
+        self._text = io.StringIO()
+        self._csv = csv.writer(self._text, lineterminator="\n")  # the quoting of text cells
 
     @property
     def path(self) -> Path:
@@ -131,7 +140,9 @@ class DriveLogWriter:
         return bool(event) or changed or k % self.every == 0
 
     def write(self, rec: CycleRecord) -> None:
-        if self._measured is None:
+        if self._write_line is not None:
+            self._write_line(self.line(rec))
+        elif self._measured is None:
             self._w.write(self.row(rec))
         else:
             self._w.write(self.row(rec), self._measured(rec))
@@ -153,6 +164,49 @@ class DriveLogWriter:
         row += [rec.limits, round(rec.cycle_ms, 4), round(rec.late_ms, 4), rec.event]
         return row
 
+    def line(self, rec: CycleRecord) -> str:
+        """The CSV text of ``row(rec)`` formatted at once: exactly what ``CsvLogWriter.write`` writes
+        for that row (``cell_text``: floats by ``repr``, None empty; CSV quoting of the text cells),
+        ending in a newline."""
+        q = np.asarray(rec.q, dtype=float).tolist()
+        parts = [self._quoted(cell_text(rec.t), rec.phase), ",".join(map(repr, q))]
+        if self._meas_index:
+            if rec.q_meas is None:
+                parts.append("," * (len(self._meas_index) - 1))
+            else:
+                m = np.asarray(rec.q_meas, dtype=float)[self._meas_index].tolist()
+                parts.append(",".join(["" if v != v else repr(v) for v in m]))
+        goals, positions, loads = rec.goals, rec.positions, rec.loads
+        temps, volts = rec.temperatures or {}, rec.volts or {}
+        cells = []
+        for sid in self.servo_ids:
+            pos = positions.get(sid)
+            if pos is None:
+                cells.append(f"{_cell(goals.get(sid))},,,0")
+            else:
+                cells.append(f"{_cell(goals.get(sid))},{_cell(pos)},{_cell(loads.get(sid))},1")
+            if temps or volts:
+                volt = volts.get(sid)
+                cells.append(f"{_cell(temps.get(sid))},{'' if volt is None else cell_text(round(volt, 2))}")
+            else:
+                cells.append(",")
+        if cells:
+            parts.append(",".join(cells))
+        tail = [cell_text(rec.limits), cell_text(round(rec.cycle_ms, 4)), cell_text(round(rec.late_ms, 4))]
+        parts.append(",".join(tail))
+        parts.append(self._quoted(rec.event))
+        return ",".join(parts) + "\n"
+
+    def _quoted(self, *cells: str) -> str:
+        """Text cells joined as the CSV writer joins them (quoted where they hold a comma, a quote or
+        a line break; the writer itself does it then)."""
+        if not any(c in s for s in cells for c in ',"\n\r'):
+            return ",".join(cells)
+        self._text.seek(0)
+        self._text.truncate()
+        self._csv.writerow(cells)
+        return self._text.getvalue()[:-1]
+
     @property
     def rows(self) -> int:
         return self._w.rows
@@ -165,6 +219,11 @@ class DriveLogWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _cell(v: Any) -> str:
+    """``cell_text`` of a value, ints (the usual cell) without its checks."""
+    return str(v) if type(v) is int else cell_text(v)
 
 
 def _measured_cell(v: float) -> float | None:

@@ -35,13 +35,24 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import ClassVar
 
+import numpy as np
+
 from bridge.buses.health import health_block
-from bridge.buses.present import present_block
+from bridge.buses.present import PresentRead, present_block
 from bridge.buses.serialport import port_error
 from bridge.errors import BusError, BusTimeoutError, PortError, SafetyError, ServoFaultError
 from bridge.servo_models import Register, ServoModel, decode_value, encode_value, get_model
 
-__all__ = ["PRESENT_BLOCK", "SYNC_READ_MODES", "Bus", "BusStats", "Reading", "StatusDecode", "fresh_values"]
+__all__ = [
+    "PRESENT_BLOCK",
+    "SYNC_READ_MODES",
+    "Bus",
+    "BusStats",
+    "PresentRead",
+    "Reading",
+    "StatusDecode",
+    "fresh_values",
+]
 
 
 @dataclass(frozen=True)
@@ -468,27 +479,63 @@ class Bus(ABC):
         self._require_open()
         ids = self._check_ids(ids)
         wanted = ids if loads is None else self._check_ids(loads)
-        plan = self._plan(PRESENT_BLOCK, ids)
-        raw = self._read_plan(plan, ids, None)
+        read = self.read_present_arrays(ids)
         positions: dict[int, Reading] = {}
         out_loads: dict[int, Reading] = {}
         wanted_set = set(wanted)
+        for sid, p, load in zip(read.ids, read.positions.tolist(), read.loads.tolist(), strict=True):
+            r = read.readings[sid]
+            if r.ok:
+                # the same reply: the same ok, time, attempts and fault (``replace`` without its cost)
+                positions[sid] = Reading(p, True, r.time, None, r.attempts, r.fault)
+            else:
+                positions[sid] = r
+            if sid not in wanted_set:
+                continue
+            if present_block(self.servos[sid]).load is None:
+                out_loads[sid] = self._no_load(sid)
+            elif r.ok:
+                out_loads[sid] = Reading(load, True, r.time, None, r.attempts, r.fault)
+            else:
+                out_loads[sid] = r
+        return positions, {sid: out_loads[sid] for sid in wanted if sid in out_loads}
+
+    def read_present_arrays(self, ids: Iterable[int] | None = None) -> PresentRead:
+        """``read_present`` as arrays, in the order of ``ids`` (default: all): the same one read of
+        each servo's present block, the same retries and the same guarantees, without a ``Reading``
+        per servo and value. Where a servo's read failed its position and load are 0 and ``ok`` /
+        ``load_ok`` False: use the masks, never the value, of a failed read."""
+        self._require_open()
+        ids = self._check_ids(ids)
+        raw = self._read_plan(self._plan(PRESENT_BLOCK, ids), ids, None)
         servos = self.servos
+        positions, loads, ok, load_ok = [], [], [], []
         for sid in ids:
             r = raw[sid]
             block = present_block(servos[sid])
-            want = sid in wanted_set
             if r.ok:
                 position, load = block.split(r.value)  # type: ignore[arg-type]
-                # the same reply: the same ok, time, attempts and fault (``replace`` without its cost)
-                positions[sid] = Reading(position, True, r.time, None, r.attempts, r.fault)
-                if want:
-                    load_reading = Reading(load, True, r.time, None, r.attempts, r.fault)
+                positions.append(position)
+                ok.append(True)
+                if load is None:
+                    loads.append(0)
+                    load_ok.append(False)
+                else:
+                    loads.append(load)
+                    load_ok.append(True)
             else:
-                positions[sid] = load_reading = r
-            if want:
-                out_loads[sid] = load_reading if block.load is not None else self._no_load(sid)
-        return positions, {sid: out_loads[sid] for sid in wanted if sid in out_loads}
+                positions.append(0)
+                loads.append(0)
+                ok.append(False)
+                load_ok.append(False)
+        return PresentRead(
+            tuple(ids),
+            np.array(positions, dtype=np.int64),
+            np.array(loads, dtype=np.int64),
+            np.array(ok, dtype=bool),
+            np.array(load_ok, dtype=bool),
+            raw,
+        )
 
     def read_health(
         self, ids: Iterable[int] | None = None

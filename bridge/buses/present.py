@@ -30,12 +30,19 @@ Feetech, bit 10 direction on AX loads).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
+
+import numpy as np
 
 from bridge.servo_models import Register, ServoModel, decode_value
 
-__all__ = ["MAX_SPAN", "PresentBlock", "present_block"]
+if TYPE_CHECKING:
+    from bridge.buses.base import Reading
+
+__all__ = ["MAX_SPAN", "PresentBlock", "PresentRead", "present_block"]
 
 MAX_SPAN = 32  # bytes: a block longer than this is not read (no model needs more than 10)
 
@@ -90,6 +97,31 @@ class PresentBlock:
             raise OverflowError(f"{raw} does not fit the {self.register.size}-byte present block")
         load = None if self.load is None else decode_value(self.load, (raw >> ls) & lm)
         return decode_value(self.position, (raw >> ps) & pm), load
+
+
+@dataclass(frozen=True)
+class PresentRead:
+    """One read of present blocks as arrays, in the order of ``ids`` (``Bus.read_present_arrays``).
+
+    positions: (n,) int64 ticks, signed; 0 where the read failed (never an old value).
+    loads: (n,) int64 raw load units, signed; 0 where ``load_ok`` is False.
+    ok: (n,) bool: the position came from this read (fresh).
+    load_ok: (n,) bool: the load did (``ok``, and the model's block carries a load).
+    readings: {id: that servo's read of its block}: ``time``, ``attempts``, ``fault`` (the hardware
+        faults its status reported, or None) and, where it failed, ``error``; its ``value`` is the
+        block's raw unsigned value (None where it failed), not a position.
+    """
+
+    ids: tuple[int, ...]
+    positions: np.ndarray
+    loads: np.ndarray
+    ok: np.ndarray
+    load_ok: np.ndarray
+    readings: Mapping[int, Reading]
+
+    def faults(self) -> dict[int, str]:
+        """{id: fault names} of the servos whose status reported a hardware fault with this read."""
+        return {sid: r.fault for sid, r in self.readings.items() if r.fault}
 
 
 # id(model) -> (model, its block). Keyed by the record, not its name: a hand file may define a model

@@ -28,9 +28,10 @@ import zlib
 from pathlib import Path
 from typing import BinaryIO
 
-from sim.infra.csvlog import CsvLogWriter
 from sim.infra.paths import open_output
 from sim.trajectory import TrajectoryLog
+
+from .csvlines import LineCsvLogWriter
 
 __all__ = ["GzipCsvLogWriter", "GzipTrajectoryLog", "is_gzip"]
 
@@ -64,7 +65,7 @@ class _GzipText:
             self._raw.close()
 
 
-class GzipCsvLogWriter(CsvLogWriter):
+class GzipCsvLogWriter(LineCsvLogWriter):
     """``sim.infra.csvlog.CsvLogWriter`` (its interface, its rules and its code), gzipped (see the
     module). The file is created by the first row (``lazy``, by default)."""
 
