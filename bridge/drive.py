@@ -46,6 +46,7 @@ import numpy as np
 from sim.names import JOINT_INDEX
 
 from .buses.base import Bus, Reading
+from .buses.present import PresentRead
 from .drivelog import CycleRecord, DriveLogWriter
 from .errors import BridgeError, BusError, LogWriteError, PortError
 from .guard import StopRequested, TorqueGuard, stop_behind
@@ -145,8 +146,24 @@ class Driver:
         self.sleep = sleep
         self.result = DriveResult()
         self._ids_on = {name: [s.id for s in hand.servos_on(name)] for name in self.buses}
+        # the reads as arrays in the joint map's (the hand file's) order: each bus's rows in it, and
+        # the order the buses' servos are read in (the order the checks go through them)
+        ids = self.jointmap.ids
+        self._rows = {
+            name: np.array([self.jointmap.index[sid] for sid in on], dtype=np.intp)
+            for name, on in self._ids_on.items()
+        }
+        self._read_order = np.concatenate([*self._rows.values(), np.zeros(0, dtype=np.intp)])
+        # one bus whose servos are in the map's order: its read is the hand's, as it comes
+        self._one_read = len(self.buses) == 1 and np.array_equal(self._read_order, np.arange(len(ids)))
+        with_threshold = np.array([s.load_threshold is not None for s in hand.servos], dtype=bool)
+        self._wanted_loads = {  # read_loads -> (for the close phase, for the others): loads handed on
+            "always": (np.ones(len(ids), dtype=bool),) * 2,
+            "contact": (with_threshold, np.zeros(len(ids), dtype=bool)),
+            "never": (np.zeros(len(ids), dtype=bool),) * 2,
+        }
         self._goals: dict[int, int] = {}
-        self._last_fresh: dict[int, float] = {}
+        self._last_fresh = np.full(len(ids), np.nan)  # clock() of each servo's last fresh position
         self.holds = ContactHolds(hand, self.jointmap)
         self._warned: set[tuple[int, str]] = set()
         self._t0 = 0.0
@@ -168,43 +185,50 @@ class Driver:
             bus.write_goals({sid: goals[sid] for sid in self._ids_on[name]})
         self._goals = dict(goals)
 
-    def _read(
-        self, phase: str = "", *, with_loads: bool = True
-    ) -> tuple[dict[int, Reading], dict[int, Reading]]:
-        """Present positions of every servo, and the loads ``DriveConfig.read_loads`` asks for.
+    def _read(self, phase: str = "", *, with_loads: bool = True) -> PresentRead:
+        """Present positions of every servo, and the loads ``DriveConfig.read_loads`` asks for, as
+        arrays in the joint map's order (``load_ok`` is False for a load not asked for).
 
         Every read of the run -- start-up pose, ramp, trajectory, whatever ``read_loads`` says -- is
-        the same one: each servo's present block (position through load, ``Bus.read_present``), so
-        a late reply of one register can never be taken for another's. ``read_loads`` only chooses
+        the same one: each servo's present block (position through load, ``Bus.read_present_arrays``),
+        so a late reply of one register can never be taken for another's. ``read_loads`` only chooses
         which of the loads read are handed on (logged, and used for closing on contact)."""
-        positions: dict[int, Reading] = {}
-        loads: dict[int, Reading] = {}
+        n = len(self.jointmap.ids)
         mode = self.config.read_loads if with_loads else "never"
+        close, other = self._wanted_loads[mode]
+        wanted = close if phase == "close" else other
+        if self._one_read:
+            ((name, bus),) = self.buses.items()
+            got = bus.read_present_arrays(self._ids_on[name])
+            read = PresentRead(self.jointmap.ids, got.positions, got.loads, got.ok, got.load_ok & wanted,
+                               got.readings)  # fmt: skip
+            self._check_stale(read, self.clock())
+            return read
+        positions, loads = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+        ok, load_ok = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        readings: dict[int, Reading] = {}
+        read = PresentRead(self.jointmap.ids, positions, loads, ok, load_ok, readings)
+        done = 0
         for name, bus in self.buses.items():
-            ids = self._ids_on[name]
-            wanted = ids
-            if mode == "contact":
-                wanted = [sid for sid in ids if self.hand.servo(sid).load_threshold is not None]
-                wanted = wanted if phase == "close" else []
-            elif mode == "never":
-                wanted = []
-            got, got_loads = bus.read_present(ids, loads=wanted)
-            positions.update(got)
-            loads.update(got_loads)
-            self._check_stale(positions, self.clock())  # before the next bus's read adds its retries
-        return positions, loads
+            rows = self._rows[name]
+            got = bus.read_present_arrays(self._ids_on[name])
+            positions[rows], loads[rows], ok[rows] = got.positions, got.loads, got.ok
+            load_ok[rows] = got.load_ok & wanted[rows]
+            readings.update(got.readings)
+            done += len(rows)
+            # before the next bus's read adds its retries
+            self._check_stale(read, self.clock(), self._read_order[:done])
+        return read
 
-    def _check_health(
-        self, positions: Mapping[int, Reading], loads: Mapping[int, Reading], now: float
-    ) -> str:
+    def _check_health(self, read: PresentRead, now: float) -> str:
         """Stale servos and hardware faults: raise DriveFaultError to stop, or return a warning event."""
         events = []
-        for sid, r in positions.items():
-            if r.ok:
-                self._last_fresh[sid] = now
-        self._check_stale(positions, now)
-        for sid in positions:
-            fault = positions[sid].fault or (loads.get(sid).fault if loads.get(sid) else None)
+        self._last_fresh[read.ok] = now
+        self._check_stale(read, now)
+        faults = read.faults()
+        for i in self._read_order if faults else ():
+            sid = self.jointmap.ids[i]
+            fault = faults.get(sid)
             if not fault:
                 continue
             events.append(
@@ -245,15 +269,20 @@ class Driver:
         events = [self._stop_or_warn(sid, what, what, what.split(" ", 1)[0]) for sid, what in problems]
         return "; ".join(e for e in events if e)
 
-    def _check_stale(self, positions: Mapping[int, Reading], now: float) -> None:
-        """Stop (DriveFaultError) for a servo whose last fresh position is ``stale_limit_s`` old."""
-        for sid, r in positions.items():
-            if r.ok or sid not in self._last_fresh:
+    def _check_stale(self, read: PresentRead, now: float, rows: np.ndarray | None = None) -> None:
+        """Stop (DriveFaultError) for a servo whose last fresh position is ``stale_limit_s`` old;
+        ``rows``: the servos to look at (default: all), in the order they are read."""
+        if read.ok.all():
+            return
+        for i in self._read_order if rows is None else rows:
+            last = self._last_fresh[i]
+            if read.ok[i] or last != last:  # fresh, or no fresh position yet (NaN)
                 continue
-            if now - self._last_fresh[sid] >= self.config.stale_limit_s - 1e-9:
+            if now - last >= self.config.stale_limit_s - 1e-9:
+                sid = self.jointmap.ids[i]
                 raise self._fault(
-                    f"stopped answering: no fresh position for {now - self._last_fresh[sid]:.3f} s "
-                    f"(last error: {r.error})",
+                    f"stopped answering: no fresh position for {float(now - last):.3f} s "
+                    f"(last error: {read.readings[sid].error})",
                     sid,
                 )
 
@@ -263,8 +292,7 @@ class Driver:
         t: float,
         phase: str,
         q: np.ndarray,
-        positions,
-        loads,
+        read: PresentRead,
         cycle_ms: float,
         late_ms: float,
         event: str,
@@ -278,6 +306,30 @@ class Driver:
             return
         from sim.infra.errors import OutputError
 
+        ids = read.ids
+        ok, load_ok = read.ok.tolist(), read.load_ok.tolist()
+        positions = dict(
+            zip(
+                ids, [p if f else None for p, f in zip(read.positions.tolist(), ok, strict=True)], strict=True
+            )
+        )
+        mode = self.config.read_loads
+        if mode == "always":  # every load is handed on: None where it is not fresh
+            loads = dict(
+                zip(
+                    ids,
+                    [v if f else None for v, f in zip(read.loads.tolist(), load_ok, strict=True)],
+                    strict=True,
+                )
+            )
+        else:  # only the servos whose loads were asked for this cycle
+            close, other = self._wanted_loads[mode]
+            wanted = (close if phase == "close" else other).tolist()
+            loads = {
+                sid: v if f else None
+                for sid, v, f, w in zip(ids, read.loads.tolist(), load_ok, wanted, strict=True)
+                if w
+            }
         try:
             self._write_log(
                 CycleRecord(
@@ -285,12 +337,12 @@ class Driver:
                     phase=phase,
                     q=q,
                     goals=self._goals,
-                    positions={sid: r.value if r.ok else None for sid, r in positions.items()},
-                    loads={sid: r.value if r.ok else None for sid, r in loads.items()},
+                    positions=positions,
+                    loads=loads,
                     cycle_ms=cycle_ms,
                     late_ms=late_ms,
                     event=event,
-                    q_meas=self.holds.measured(positions, q),
+                    q_meas=self.holds.measured_array(read, q),
                     limits=limits,
                     temperatures=None if health is None else {s: r.value for s, r in health[0].items()},
                     volts=None if health is None else health[1],
@@ -344,14 +396,14 @@ class Driver:
             self.result.setup_writes.extend(summarize(done.written))
 
     def _present_pose(self) -> dict[int, int]:
-        positions, _ = self._read(with_loads=False)
-        missing = [sid for sid, r in positions.items() if not r.ok]
+        read = self._read(with_loads=False)
+        missing = [i for i in self._read_order if not read.ok[i]]
         if missing:
-            raise self._fault(f"no present position at start-up ({positions[missing[0]].error})", missing[0])
-        now = self.clock()
-        for sid in positions:  # the stale clock starts here: a servo silent from the first cycle on stops
-            self._last_fresh[sid] = now
-        return {sid: int(r.value) for sid, r in positions.items()}  # type: ignore[arg-type]
+            sid = self.jointmap.ids[missing[0]]
+            raise self._fault(f"no present position at start-up ({read.readings[sid].error})", sid)
+        # the stale clock starts here: a servo silent from the first cycle on stops
+        self._last_fresh[:] = self.clock()
+        return {read.ids[i]: int(read.positions[i]) for i in self._read_order}
 
     def _wait(self, k: int) -> float:
         """Sleep until cycle k's slot; returns how late (ms) the cycle starts."""
@@ -488,10 +540,10 @@ class Driver:
             late = self._wait(k)
             c0 = self.clock()
             self._write(goals)
-            positions, loads = self._read()
+            read = self._read()
             cycle_ms = (self.clock() - c0) * 1000.0
-            event = self._check_health(positions, loads, self.clock())
-            self._log(self.clock() - self._t0, "ramp", first.q, positions, loads, cycle_ms, late, event)
+            event = self._check_health(read, self.clock())
+            self._log(self.clock() - self._t0, "ramp", first.q, read, cycle_ms, late, event)
             result.ramp_cycles += 1
             if self.progress:
                 self.progress.update(k, total, "ramp")
@@ -504,24 +556,23 @@ class Driver:
             limited = jm.limit(q, self._goals, self.dt)
             result.limit_events += len(limited.events)
             self._write(limited.goals)
-            positions, loads = self._read(target.phase)
+            read = self._read(target.phase)
             health = self._read_health() if (result.cycles + 1) % self.hand.health.every == 0 else None
             cycle_ms = (self.clock() - c0) * 1000.0
             result.cycle_ms.add(cycle_ms)
             events = [str(e) for e in limited.events if e.kind != "speed"]
-            events.append(self._check_health(positions, loads, self.clock()))
+            events.append(self._check_health(read, self.clock()))
             if health is not None:
                 events.append(self._check_servo_health(*health))
             if target.phase in ("close", "lift", "carry"):
-                events.extend(self.holds.update(positions, loads, q))
+                events.extend(self.holds.update_arrays(read, q))
             self.source.sense(*self.holds.sensed())
-            result.read_failures += sum(1 for r in positions.values() if not r.ok)
+            result.read_failures += len(read.ok) - int(np.count_nonzero(read.ok))
             self._log(
                 self.clock() - self._t0,
                 target.phase,
                 q,
-                positions,
-                loads,
+                read,
                 cycle_ms,
                 late,
                 "; ".join(e for e in events if e),

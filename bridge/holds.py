@@ -27,6 +27,7 @@ import numpy as np
 from sim.names import JOINT_INDEX
 
 from .buses.base import Reading
+from .buses.present import PresentRead
 from .handfile import Hand
 from .jointmap import JointMap
 from .obstacle import carried_particles
@@ -52,49 +53,79 @@ class ContactHolds:
         self.jointmap = jointmap
         self.holds: dict[str, Hold] = {}
         self.ever: dict[str, Hold] = {}  # every joint held during the run -> its last hold
+        # per servo, in the joint map's order: its load threshold (NaN: none), its flexion joints
+        self._servos = tuple(hand.servo(sid) for sid in jointmap.ids)
+        self._threshold = np.array(
+            [np.nan if s.load_threshold is None else s.load_threshold for s in self._servos], dtype=float
+        )
+        self._release = RELEASE_FRACTION * self._threshold
+        self._flexions = tuple([j for j in s.joints if j.endswith(FLEXION_SUFFIXES)] for s in self._servos)
 
     def update(
         self, positions: Mapping[int, Reading], loads: Mapping[int, Reading], q: np.ndarray
     ) -> list[str]:
-        """Start the holds of servos whose fresh load passed their threshold, end those whose load
-        fell away; ``q``: the angles commanded this cycle. Returns the events, one line each."""
+        """``update_arrays`` of readings by servo ID (a servo left out, or whose reading failed or
+        carries no value, has nothing fresh)."""
+        return self.update_arrays(_present(self.jointmap.ids, positions, loads), q)
+
+    def update_arrays(self, read: PresentRead, q: np.ndarray) -> list[str]:
+        """Start the holds of servos whose fresh load (``read.load_ok``) passed their threshold, end
+        those whose load fell away; ``read`` in the joint map's order, ``q``: the angles commanded
+        this cycle. Returns the events, one line each, in the servos' order."""
+        loads = read.loads
+        with np.errstate(invalid="ignore"):  # NaN: no threshold, never over or under
+            magnitude = np.abs(loads)
+            over = read.load_ok & (magnitude >= self._threshold)
+            under = read.load_ok & (magnitude < self._release)
+        if self.holds:
+            holding = {h.servo_id for h in self.holds.values()}
+            under &= np.array([sid in holding for sid in read.ids], dtype=bool)
+        else:
+            under[:] = False
+        if not (over.any() or under.any()):
+            return []
         events: list[str] = []
         measured = None
-        for s in self.hand.servos:
-            r = loads.get(s.id)
-            if s.load_threshold is None or r is None or not r.ok or r.value is None:
-                continue  # no fresh load: nothing is decided on an old one
-            flexions = [j for j in s.joints if j.endswith(FLEXION_SUFFIXES)]
-            if abs(r.value) >= s.load_threshold:
+        for i in np.flatnonzero(over | under):
+            s, value = self._servos[i], loads[i]
+            value = (
+                value.item() if isinstance(value, np.generic) else value
+            )  # as read: an int, or what was given
+            flexions = self._flexions[i]
+            if over[i]:
                 new = [j for j in flexions if j not in self.holds]
                 if not new:
                     continue
                 if measured is None:
-                    measured = self.measured(positions, q)
+                    measured = self.measured_array(read, q)
                 for j in new:
-                    i = JOINT_INDEX[j]
-                    at = min(float(measured[i]) if np.isfinite(measured[i]) else float(q[i]), float(q[i]))
-                    self.holds[j] = Hold(s.id, max(float(q[i]), at + SQUEEZE_RAD), at)
+                    k = JOINT_INDEX[j]
+                    at = min(float(measured[k]) if np.isfinite(measured[k]) else float(q[k]), float(q[k]))
+                    self.holds[j] = Hold(s.id, max(float(q[k]), at + SQUEEZE_RAD), at)
                     self.ever[j] = self.holds[j]
                     events.append(
-                        f"contact: {s.describe()} load {r.value} >= {s.load_threshold:g}, "
+                        f"contact: {s.describe()} load {value} >= {s.load_threshold:g}, "
                         f"{j} holds at {self.holds[j].at:.4f} rad"
                     )
-            elif abs(r.value) < RELEASE_FRACTION * s.load_threshold:
+            else:
                 gone = [j for j in flexions if j in self.holds and self.holds[j].servo_id == s.id]
                 for j in gone:
                     del self.holds[j]
                 if gone:
                     events.append(
-                        f"contact released: {s.describe()} load {r.value} < "
+                        f"contact released: {s.describe()} load {value} < "
                         f"{RELEASE_FRACTION * s.load_threshold:g}, {', '.join(gone)} free"
                     )
         return events
 
     def measured(self, positions: Mapping[int, Reading], q: np.ndarray) -> np.ndarray:
         """The joint angles (25,) the fresh positions give; NaN where a servo's read failed."""
-        ticks = {sid: r.value for sid, r in positions.items() if r.ok and r.value is not None}
-        return self.jointmap.to_joints(ticks, default=q)
+        return self.measured_array(_present(self.jointmap.ids, positions, {}), q)
+
+    def measured_array(self, read: PresentRead, q: np.ndarray) -> np.ndarray:
+        """``measured`` of a read in the joint map's order (``read.ok``: fresh)."""
+        ticks = np.where(read.ok, read.positions, np.nan)
+        return self.jointmap.to_joints_array(ticks, default=q)
 
     def apply(self, q: np.ndarray) -> np.ndarray:
         """The angles to command: a held joint goes to its hold's goal, unless the source opens it
@@ -124,3 +155,21 @@ class ContactHolds:
         for j, h in self.ever.items():
             out.setdefault(self.hand.servo(h.servo_id).describe(), {})[j] = round(h.at, 6)
         return out
+
+
+def _present(
+    ids: tuple[int, ...], positions: Mapping[int, Reading], loads: Mapping[int, Reading]
+) -> PresentRead:
+    """Readings by servo ID as a ``PresentRead`` in the order of ``ids`` (fresh: ok with a value)."""
+
+    def arrays(readings: Mapping[int, Reading]) -> tuple[np.ndarray, np.ndarray]:
+        got = [readings.get(sid) for sid in ids]
+        fresh = [r is not None and r.ok and r.value is not None for r in got]
+        values = [r.value if f else 0 for r, f in zip(got, fresh, strict=True)]  # type: ignore[union-attr]
+        # ints as int64; anything else kept as given (a float load prints as it did)
+        exact = np.int64 if all(type(v) is int for v in values) else object
+        return np.array(values, dtype=exact), np.array(fresh, dtype=bool)
+
+    p, ok = arrays(positions)
+    v, load_ok = arrays(loads)
+    return PresentRead(ids, p, v, ok, load_ok, {})

@@ -290,21 +290,22 @@ def test_read_hands_on_the_loads_read_loads_asks_for(read_loads, phase, want):
     driver = _unit_driver(thresholds=thresholds, config=DriveConfig(read_loads=read_loads))
     for bus in driver.buses.values():
         bus.open()
-    positions, loads = driver._read(phase)
-    assert set(positions) == set(driver.hand.ids)
-    assert all(r.ok for r in positions.values())
-    assert set(loads) == want
+    read = driver._read(phase)
+    assert set(read.ids) == set(driver.hand.ids)
+    assert read.ok.all()
+    assert {sid for sid, f in zip(read.ids, read.load_ok, strict=True) if f} == want
     # the start-up pose reads positions only, whatever read_loads says
-    positions, loads = driver._read(phase, with_loads=False)
-    assert set(positions) == set(driver.hand.ids) and loads == {}
+    read = driver._read(phase, with_loads=False)
+    assert set(read.ids) == set(driver.hand.ids) and read.ok.all() and not read.load_ok.any()
 
 
 def test_read_asks_the_bus_for_the_hands_servos_only():
     driver = _unit_driver(extra_servo=True, config=DriveConfig(read_loads="always"))
     for bus in driver.buses.values():
         bus.open()
-    positions, loads = driver._read("close")
-    assert set(positions) == set(loads) == set(driver.hand.ids)
+    read = driver._read("close")
+    assert set(read.ids) == set(read.readings) == set(driver.hand.ids)
+    assert read.ok.all() and read.load_ok.all()
 
 
 def _reading(value=100, ok=True, fault=None):
@@ -313,31 +314,49 @@ def _reading(value=100, ok=True, fault=None):
     return Reading(value, ok, 0.0 if ok else None, None if ok else "no reply (timeout)", fault=fault)
 
 
+def _read_of(driver, readings, loads_ok=True):
+    """A ``PresentRead`` of the unit driver's servos: ``readings`` {id: Reading} (the others fresh)."""
+    from bridge.buses.present import PresentRead
+
+    ids = driver.jointmap.ids
+    rs = {sid: readings.get(sid, _reading()) for sid in ids}
+    ok = np.array([rs[sid].ok for sid in ids], dtype=bool)
+    pos = np.array([rs[sid].value if rs[sid].ok else 0 for sid in ids], dtype=np.int64)
+    return PresentRead(ids, pos, np.zeros_like(pos), ok, ok & loads_ok, rs)
+
+
+def _fresh_at(driver, times):
+    """Set the drive's clock of the last fresh position of servos {id: time} (the others: none yet)."""
+    driver._last_fresh[:] = np.nan
+    for sid, t in times.items():
+        driver._last_fresh[driver.jointmap.index[sid]] = t
+
+
 def test_health_stops_on_a_fault_in_the_position_reading_alone():
     driver = _unit_driver()
     with pytest.raises(DriveFaultError, match=r"servo 12 .*hardware fault: overheating") as err:
-        driver._check_health({11: _reading(), 12: _reading(fault="overheating")}, {}, 1.0)
+        driver._check_health(_read_of(driver, {12: _reading(fault="overheating")}, loads_ok=False), 1.0)
     assert err.value.servo_id == 12
 
 
-def test_health_stops_on_a_fault_in_the_load_reading_alone():
+def test_health_stops_on_a_fault_reported_with_the_loads_too():
+    # position and load come from one reply (the present block): its fault is the servo's
     driver = _unit_driver()
-    positions = {11: _reading(), 12: _reading()}
     with pytest.raises(DriveFaultError, match=r"servo 12 .*hardware fault: overload"):
-        driver._check_health(positions, {11: _reading(), 12: _reading(fault="overload")}, 1.0)
-    assert driver._check_health(positions, {11: _reading(), 12: _reading()}, 1.0) == ""
+        driver._check_health(_read_of(driver, {12: _reading(fault="overload")}), 1.0)
+    assert driver._check_health(_read_of(driver, {}), 1.0) == ""
 
 
 def test_health_warns_once_per_servo_and_fault():
     driver = _unit_driver(config=DriveConfig(on_fault="warn"))
-    hot = {11: _reading(fault="overheating"), 12: _reading(fault="overload")}
-    event = driver._check_health(hot, {}, 1.0)
+    hot = _read_of(driver, {11: _reading(fault="overheating"), 12: _reading(fault="overload")})
+    event = driver._check_health(hot, 1.0)
     d11, d12 = driver.hand.servo(11).describe(), driver.hand.servo(12).describe()
     assert event == (
         f"{d11}: hardware fault overheating (continuing: on_fault=warn); "
         f"{d12}: hardware fault overload (continuing: on_fault=warn)"
     )
-    assert driver._check_health(hot, {}, 1.1) == ""  # said once
+    assert driver._check_health(hot, 1.1) == ""  # said once
     assert driver.result.warnings == event.split("; ")
 
 
@@ -447,25 +466,25 @@ def test_port_lost_with_the_prefix_but_no_reason_keeps_the_message():
 
 def test_a_servo_not_yet_seen_fresh_is_not_stale():
     driver = _unit_driver()
-    driver._check_stale({11: _reading(None, ok=False)}, 5.0)  # before the start pose: no clock yet
+    driver._check_stale(_read_of(driver, {11: _reading(None, ok=False)}), 5.0)  # no clock yet
 
 
 def test_stale_at_the_limit_stops_and_names_how_long():
     driver = _unit_driver(config=DriveConfig(stale_limit_s=0.1))
-    failed = {11: _reading(None, ok=False)}
-    driver._last_fresh = {11: 0.0}
+    failed = _read_of(driver, {11: _reading(None, ok=False)})
+    _fresh_at(driver, {11: 0.0})
     driver._check_stale(failed, 0.1 - 2e-9)  # just inside the limit (1 ns slack for float time)
     with pytest.raises(DriveFaultError) as err:
         driver._check_stale(failed, 0.1 - 1e-9)
     assert err.value.servo_id == 11
-    driver._last_fresh = {11: 1.0}
+    _fresh_at(driver, {11: 1.0})
     with pytest.raises(DriveFaultError) as err:
         driver._check_stale(failed, 1.25)
     assert str(err.value) == (
         f"{driver.hand.servo(11).describe()}: stopped answering: no fresh position for 0.250 s "
         "(last error: no reply (timeout))"
     )
-    driver._check_stale({11: _reading()}, 9.0)  # a fresh reading is never stale
+    driver._check_stale(_read_of(driver, {11: _reading()}), 9.0)  # a fresh reading is never stale
 
 
 def test_the_start_pose_needs_every_servo_and_names_the_first_missing():
@@ -490,7 +509,7 @@ def test_the_start_pose_starts_every_servos_stale_clock():
     pose = driver._present_pose()
     assert pose == {sid: int(t) for sid, t in bus.positions_now().items()}
     assert all(type(v) is int for v in pose.values())
-    assert driver._last_fresh == dict.fromkeys(driver.hand.ids, 3.5)
+    assert driver._last_fresh.tolist() == [3.5] * len(driver.hand.ids)
 
 
 # ---------------------------------------------------------------------- the log row, the clock
@@ -509,14 +528,16 @@ def test_a_cycle_row_carries_what_was_measured_and_blanks_failed_reads():
     driver.log = _Rows()
     driver._goals = {11: 500, 12: 510}
     q = _q(index_proximal_x=0.3)
-    positions = {11: _reading(501), 12: _reading(999, ok=False)}
-    loads = {11: _reading(-20), 12: _reading(888, ok=False)}
-    driver._log(1.5, "close", q, positions, loads, 2.5, 0.7, "an event")
+    read = _read_of(driver, {11: _reading(501), 12: _reading(999, ok=False)})
+    i11, i12 = driver.jointmap.index[11], driver.jointmap.index[12]
+    read.positions[[i11, i12]] = 501, 999  # a value left where the read failed: never logged
+    read.loads[[i11, i12]] = -20, 888
+    driver._log(1.5, "close", q, read, 2.5, 0.7, "an event")
     (rec,) = driver.log.records
     assert (rec.t, rec.phase, rec.cycle_ms, rec.late_ms, rec.event) == (1.5, "close", 2.5, 0.7, "an event")
     assert rec.q is q and rec.goals == {11: 500, 12: 510}
-    assert rec.positions == {11: 501, 12: None}  # a failed read is never logged as a value
-    assert rec.loads == {11: -20, 12: None}
+    assert (rec.positions[11], rec.positions[12]) == (501, None)  # a failed read is never logged as a value
+    assert (rec.loads[11], rec.loads[12]) == (-20, None)
 
 
 def test_wait_sleeps_to_the_slot_and_reports_lateness():
@@ -717,7 +738,7 @@ def test_limit_events_are_logged_and_speed_limits_are_not(tmp_path):
 def test_contact_holds_are_looked_for_while_closing_lifting_and_carrying(tmp_path, phase):
     driver, _, log = _rig(tmp_path, ReplaySource(_targets(n=4, phase=phase), DT))
     calls = []
-    driver.holds.update = lambda positions, loads, q: calls.append(q) or []
+    driver.holds.update_arrays = lambda read, q: calls.append(q) or []
     driver.run()
     log.close()
     assert len(calls) == (4 if phase in ("close", "lift", "carry") else 0)
