@@ -118,6 +118,7 @@ class DriveLogWriter:
         self._measured = measured
         # a writer that takes a formatted row (``bridge.formats.csvlines``) gets ``line``'s text
         self._write_line = getattr(self._w, "write_line", None) if measured is None else None
+        self._template: str | None = None  # ``_plain_servo_cells``' format, made on first use
         self._text = io.StringIO()
         self._csv = csv.writer(self._text, lineterminator="\n")  # the quoting of text cells
 
@@ -178,24 +179,41 @@ class DriveLogWriter:
                 parts.append(",".join(["" if v != v else repr(v) for v in m]))
         goals, positions, loads = rec.goals, rec.positions, rec.loads
         temps, volts = rec.temperatures or {}, rec.volts or {}
-        cells = []
-        for sid in self.servo_ids:
-            pos = positions.get(sid)
-            if pos is None:
-                cells.append(f"{_cell(goals.get(sid))},,,0")
-            else:
-                cells.append(f"{_cell(goals.get(sid))},{_cell(pos)},{_cell(loads.get(sid))},1")
-            if temps or volts:
+        plain = None if temps or volts else self._plain_servo_cells(goals, positions, loads)
+        if plain is not None:
+            parts.append(plain)
+        else:
+            cells = []
+            for sid in self.servo_ids:
+                pos = positions.get(sid)
+                if pos is None:
+                    cells.append(f"{_cell(goals.get(sid))},,,0")
+                else:
+                    cells.append(f"{_cell(goals.get(sid))},{_cell(pos)},{_cell(loads.get(sid))},1")
                 volt = volts.get(sid)
                 cells.append(f"{_cell(temps.get(sid))},{'' if volt is None else cell_text(round(volt, 2))}")
-            else:
-                cells.append(",")
-        if cells:
-            parts.append(",".join(cells))
+            if cells:
+                parts.append(",".join(cells))
         tail = [cell_text(rec.limits), cell_text(round(rec.cycle_ms, 4)), cell_text(round(rec.late_ms, 4))]
         parts.append(",".join(tail))
         parts.append(self._quoted(rec.event))
         return ",".join(parts) + "\n"
+
+    def _plain_servo_cells(self, goals: Mapping, positions: Mapping, loads: Mapping) -> str | None:
+        """The servo cells of a row without health cells where every servo has a goal, a fresh
+        position and a load, all ints (the usual row): one format; None otherwise."""
+        ids = self.servo_ids
+        if not ids:
+            return None
+        try:
+            flat = [v for sid in ids for v in (goals[sid], positions[sid], loads[sid])]
+        except KeyError:
+            return None
+        if any(type(v) is not int for v in flat):
+            return None
+        if self._template is None:
+            self._template = ",".join(["%d,%d,%d,1,,"] * len(ids))
+        return self._template % tuple(flat)
 
     def _quoted(self, *cells: str) -> str:
         """Text cells joined as the CSV writer joins them (quoted where they hold a comma, a quote or

@@ -137,6 +137,8 @@ class JointMap:
             self._pinv[np.ix_(g.cols, g.rows)] = g.pinv
             self._servo_cols[np.ix_(g.rows, g.cols)] = True
         self._tick_scale = self.direction * self.rad_per_tick  # ticks -> servo angle, per tick
+        self._tick_lo, self._tick_hi = self.tick_min.astype(float), self.tick_max.astype(float)
+        self._steps: tuple[float, np.ndarray] | None = None  # (dt, max step) of the last ``limit``
 
     def _groups(self) -> tuple[_Group, ...]:
         """Coupled groups of the servos that drive (followers and holds are in none)."""
@@ -243,7 +245,16 @@ class JointMap:
             raise ValueError(f"dt must be a finite number > 0 (s), got {dt!r}")
         return np.maximum(1, np.floor(speed * dt / self.rad_per_tick + 1e-9)).astype(np.int64)
 
-    def _previous(self, previous: Mapping[int, int], events: list[LimitEvent]) -> np.ndarray:
+    def _previous(self, previous: Mapping[int, int] | np.ndarray, events: list[LimitEvent]) -> np.ndarray:
+        if isinstance(previous, np.ndarray):  # in ``ids`` order: checked as the dict's values are
+            if previous.shape != (len(self.ids),):
+                raise ValueError(f"previous goals must have shape ({len(self.ids)},), got {previous.shape}")
+            if (
+                previous.dtype.kind in "iu"
+                and not ((previous < self.tick_min) | (previous > self.tick_max)).any()
+            ):
+                return previous.astype(np.int64)
+            previous = dict(zip(self.ids, previous.tolist(), strict=True))
         missing = [sid for sid in self.ids if sid not in previous]
         if missing:
             raise ValueError(f"no previous goal for servo(s) {', '.join(map(str, missing))}")
@@ -284,17 +295,33 @@ class JointMap:
                 f"q must have shape ({len(JOINTS)},) (rad, in sim.names.JOINTS order), got {q.shape}"
             )
         finite = np.isfinite(q)
-        bad_rows = self._uses[:, ~finite].any(axis=1)
-        qc = np.where(finite, q, 0.0)
-        over = self.mapped & finite & ((qc < self.joint_lo) | (qc > self.joint_hi))
-        clamped = np.clip(qc, self.joint_lo, self.joint_hi)
-        for j in np.flatnonzero(over):
-            ids = tuple(self.ids[i] for i in np.flatnonzero(self._uses[:, j] & ~bad_rows))
+        if finite.all():  # the usual target: no row to hold (the same steps as below, fewer of them)
+            bad_rows = None
+            qc = q
+            over = self.mapped & ((q < self.joint_lo) | (q > self.joint_hi))
+        else:
+            bad_rows = self._uses[:, ~finite].any(axis=1)
+            qc = np.where(finite, q, 0.0)
+            over = self.mapped & finite & ((qc < self.joint_lo) | (qc > self.joint_hi))
+        # np.clip's arithmetic (max, then min), without its overhead
+        clamped = np.minimum(np.maximum(qc, self.joint_lo), self.joint_hi)
+        for j in np.flatnonzero(over) if over.any() else ():
+            rows = self._uses[:, j] if bad_rows is None else self._uses[:, j] & ~bad_rows
+            ids = tuple(self.ids[i] for i in np.flatnonzero(rows))
             if ids:
                 events.append(LimitEvent("joint", ids, (JOINTS[j],), float(qc[j]), float(clamped[j]), "rad"))
         t = self.angles_to_ticks(clamped @ self.A.T + self.offset)
-        tc = np.clip(t, self.tick_min, self.tick_max)
-        target = np.clip(np.rint(tc), self.tick_min, self.tick_max).astype(np.int64)
+        tc = np.minimum(np.maximum(t, self._tick_lo), self._tick_hi)
+        target = np.minimum(np.maximum(np.rint(tc), self._tick_lo), self._tick_hi).astype(np.int64)
+        clamped_rows = t != tc
+        if bad_rows is None:
+            for i in np.flatnonzero(clamped_rows) if clamped_rows.any() else ():
+                events.append(
+                    LimitEvent(
+                        "servo", (self.ids[i],), self._joint_names[i], float(t[i]), float(tc[i]), "ticks"
+                    )
+                )
+            return target
         for i in np.flatnonzero(bad_rows):
             sid = self.ids[i]
             names = tuple(JOINTS[j] for j in np.flatnonzero(self._uses[i] & ~finite))
@@ -304,7 +331,7 @@ class JointMap:
                 )
             events.append(LimitEvent("nonfinite", (sid,), names, math.nan, float(hold[i]), "ticks"))
             target[i] = hold[i]
-        for i in np.flatnonzero(~bad_rows & (t != tc)):
+        for i in np.flatnonzero(~bad_rows & clamped_rows):
             events.append(
                 LimitEvent("servo", (self.ids[i],), self._joint_names[i], float(t[i]), float(tc[i]), "ticks")
             )
@@ -319,20 +346,25 @@ class JointMap:
         target = self._targets(q, held, events)
         return Limited(dict(zip(self.ids, target.tolist(), strict=True)), events)
 
-    def limit(self, q: np.ndarray, previous: Mapping[int, int], dt: float) -> Limited:
+    def limit(self, q: np.ndarray, previous: Mapping[int, int] | np.ndarray, dt: float) -> Limited:
         """The safe command: joint targets q (25,) rad -> goal ticks for every servo, within the joint
         limits, the tick limits and the speed limit (``max_step(dt)`` ticks from ``previous``).
 
-        ``previous``: the last goal written, {servo ID: ticks}, for every servo. ``dt``: the cycle
-        period (s). Never raises for a bad ``q`` value (NaN, inf, huge): it clamps and reports.
+        ``previous``: the last goal written, {servo ID: ticks}, for every servo (or an integer array
+        of them in ``ids`` order). ``dt``: the cycle period (s). Never raises for a bad ``q`` value
+        (NaN, inf, huge): it clamps and reports.
         """
         events: list[LimitEvent] = []
         prev = self._previous(previous, events)
         target = self._targets(q, prev, events)
-        step = self._step(dt, self.speed)
-        delta = np.clip(target - prev, -step, step)
-        goal = prev + delta
-        for i in np.flatnonzero(goal != target):
+        if self._steps is None or self._steps[0] != dt or type(dt) is not float:
+            step = self._step(dt, self.speed)
+            self._steps = (dt, step) if type(dt) is float else None
+        else:
+            step = self._steps[1]
+        goal = prev + np.minimum(np.maximum(target - prev, -step), step)
+        speed = goal != target
+        for i in np.flatnonzero(speed) if speed.any() else ():
             events.append(
                 LimitEvent(
                     "speed", (self.ids[i],), self._joint_names[i], float(target[i]), float(goal[i]), "ticks"

@@ -74,3 +74,42 @@ def test_a_simulation_trajectory_is_a_valid_target_source(tmp_path):
     targets = read_targets(path, needed_joints=JOINTS)
     assert targets.t[0] == 0.0 and math.isclose(targets.t[-1], 0.02)
     assert targets.phases == ["close"] * 3
+
+
+def _csv_of(writer, rec):
+    """What ``CsvLogWriter.write(writer.row(rec))`` puts in the file for ``rec``."""
+    import csv
+    import io
+
+    from sim.infra.csvlog import cell_text
+
+    text = io.StringIO()
+    csv.writer(text, lineterminator="\n").writerow([cell_text(v) for v in writer.row(rec)])
+    return text.getvalue()
+
+
+def test_a_row_formatted_at_once_is_the_text_of_its_cells(tmp_path):
+    # DriveLogWriter.line is what the CSV log writes: it must be the cells' text, exactly
+    rng = np.random.default_rng(1)
+    for ids, meas in [([1, 2, 3], ["index_proximal_x", "thumb_proximal_y"]), ([], []), ([5], [])]:
+        w = DriveLogWriter(tmp_path / f"x{len(ids)}.csv", ids, {}, measured_joints=meas, lazy=True)
+        for k in range(120):
+            q = rng.normal(size=25)
+            q[rng.integers(25)] = [np.nan, np.inf, -np.inf, 1e-300][k % 4]
+            q_meas = None if k % 5 == 0 else np.where(rng.random(25) < 0.3, np.nan, rng.normal(size=25))
+            goals = {s: int(rng.integers(0, 4096)) for s in ids if rng.random() < 0.9 or k % 2}
+            pos = {s: None if rng.random() < 0.2 else int(rng.integers(-5, 4096)) for s in ids}
+            loads = {s: None if rng.random() < 0.2 else int(rng.integers(-500, 500)) for s in ids}
+            if k % 7 == 1 and ids:
+                loads[ids[0]], goals[ids[-1]], pos[ids[0]] = True, np.int64(5), 3.0  # odd types
+            temps = None if k % 3 else {s: None if rng.random() < 0.3 else 40 for s in ids}
+            volts = None if k % 3 else {s: None if rng.random() < 0.3 else float(rng.normal(12)) for s in ids}
+            event = ["", "a, b", 'say "x"', "line\nbreak", "cr\r", "plain; text"][k % 6]
+            phase = ["close", "ramp", "odd,phase"][k % 3]
+            rec = CycleRecord(
+                float(rng.random()), phase, q, goals, pos, loads, float(rng.random()), 0.5, event, q_meas, k,
+                temps, volts,
+            )  # fmt: skip
+            assert w.line(rec) == _csv_of(w, rec)
+        stop = CycleRecord(1.0, "stop", np.full(25, np.nan), {}, {}, {}, event="stopped")
+        assert w.line(stop) == _csv_of(w, stop)
