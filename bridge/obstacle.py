@@ -57,7 +57,9 @@ class SimObstacle:
             for j in s.joints:
                 self._moves[i, carried_particles(j)] = True
         self._held = np.full(n, np.nan)  # the tick each servo is blocked at, NaN = free
-        self._where: dict[tuple[int, ...], np.ndarray] = {}  # a bus's IDs -> their jointmap rows
+        # a bus's IDs -> (their jointmap rows, those rows of ``_moves``, whether they are all, in order)
+        self._where: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray, bool]] = {}
+        self._par = self._radius = None  # the source model's parameters, and its radii (a view of them)
         # the compiled forward kinematics' arguments and outputs, for a batch of one
         self._palm, self._angles = np.empty((1, 3)), np.empty((1, 3))
         self._rot, self._fq = np.empty((1, 3, 3)), np.empty((1, len(FINGER_JOINTS)))
@@ -78,23 +80,35 @@ class SimObstacle:
     def block_ticks(self, ids: tuple[int, ...], ticks: np.ndarray) -> np.ndarray:
         """The block tick of each servo of ``ids`` (NaN: free) for the ticks (same order) it is about
         to reach; servos of the hand not in ``ids`` count as unknown (NaN), as ``to_joints`` has it."""
-        rows = self._where.get(ids)
-        if rows is None:
-            rows = self._where[ids] = np.array([self.jointmap.index[sid] for sid in ids], dtype=np.intp)
+        where = self._where.get(ids)
+        if where is None:
+            rows = np.array([self.jointmap.index[sid] for sid in ids], dtype=np.intp)
+            every = np.array_equal(rows, np.arange(len(self.jointmap.ids)))  # the whole hand, in order
+            where = self._where[ids] = (rows, self._moves[rows], every)
+        rows, moves, every = where
         state, model = self.source.state, self.source.model
-        full = np.full(len(self.jointmap.ids), np.nan)
-        full[rows] = ticks
+        if model.par is not self._par:  # the radii as the model holds them (a view: never a stale copy)
+            self._par, self._radius = model.par, model.radius
+        if every:
+            full = np.asarray(ticks, dtype=float)
+        else:
+            full = np.full(len(self.jointmap.ids), np.nan)
+            full[rows] = ticks
         q = self.jointmap.to_joints_array(full, default=state.q[0])
         q[: kinematics.FINGER_Q0] = state.q[0, : kinematics.FINGER_Q0]  # the simulated palm (see above)
         spheres = self._spheres(q)
         centre = state.pos[0, OBJECT_INDEX]
+        radius = self._radius
         gap = (
             np.sqrt(((spheres - centre) ** 2).sum(axis=1))
-            - model.radius[0, : len(HAND_PARTICLES)]
-            - (model.radius[0, OBJECT_INDEX] + self.margin)
+            - radius[0, : len(HAND_PARTICLES)]
+            - (radius[0, OBJECT_INDEX] + self.margin)
         )
         inside = gap < -self.tolerance  # NaN (an unknown joint) is never inside
-        blocked = (self._moves[rows] & inside).any(axis=1)
+        if not inside.any():  # nothing in the object: every servo free
+            self._held[rows] = np.nan
+            return np.full(len(rows), np.nan)
+        blocked = (moves & inside).any(axis=1)
         held = self._held[rows]
         held = np.where(blocked, np.where(np.isnan(held), ticks, held), np.nan)  # kept while blocked
         self._held[rows] = held

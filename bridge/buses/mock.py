@@ -246,7 +246,8 @@ class MockBus(Bus):
             )
             self._lim_lo[i], self._lim_hi[i] = model.tick_range
             self.mock_servos[sid] = MockServo(self, i, model, regs)
-        self._layouts: dict[tuple[int, int, int], tuple] = {}  # (sid, address, size) -> block layout
+        # (sid, address, size) -> block layout; ("pack", address, size, ids, support) -> ``_packing``
+        self._layouts: dict[tuple, tuple | None] = {}
         self._signed: dict[tuple[int, int], dict[int, Register | None]] = {}  # (address, size) -> id -> item
         # a subclass that changes what a servo answers (tests do) always takes the per-servo path
         self._plain = (
@@ -333,13 +334,19 @@ class MockBus(Bus):
         stops on it; once more than half a tick away, the side is where it is."""
         pos = self._pos
         reach = self._speed * h
-        proposed = np.where(self._torque, pos + np.clip(self._goal - pos, -reach, reach), pos)
+        # np.clip's arithmetic (max, then min), without its overhead
+        step = np.minimum(np.maximum(self._goal - pos, -reach), reach)
+        proposed = np.where(self._torque, pos + step, pos)
         if self.obstacle is None:
             moved = bool((proposed != pos).any())
             self._pos = proposed
             return moved
         b = self._blocks(proposed)
         has, had = ~np.isnan(b), ~np.isnan(self._block)
+        if not (has.any() or had.any()):  # no block now nor before: sides and blocks stay as they are
+            moved = bool((proposed != pos).any())
+            self._pos = proposed
+            return moved
         new = (has != had) | (has & had & (b != self._block))
         side = np.where(new, np.where(has, np.sign(pos - b), 0.0), self._side)
         self._block = np.where(new, b, self._block)
@@ -356,14 +363,17 @@ class MockBus(Bus):
     def _pressed(self) -> np.ndarray:
         """(n,) bool: held at its block with torque on, its goal on the far side."""
         b = self._block
+        if np.isnan(b).all():  # no servo has a block
+            return np.zeros(len(b), dtype=bool)
         with np.errstate(invalid="ignore"):
             at = ~np.isnan(b) & (np.abs(self._pos - b) <= 0.5)
             return self._torque & at & (self._side != 0) & ((self._goal - b) * self._side < 0)
 
     def _update_loads(self) -> None:
         self._loads_due = False
-        towards = np.sign(self._goal - self._pos).astype(np.int64)
-        moving = self._torque & (np.abs(self._goal - self._pos) > 0.5)
+        ahead = self._goal - self._pos
+        towards = np.sign(ahead).astype(np.int64)
+        moving = self._torque & (np.abs(ahead) > 0.5)
         self._load = np.where(
             self._pressed(), self.contact_load * towards, np.where(moving, self.free_load * towards, 0)
         )
@@ -548,6 +558,14 @@ class MockBus(Bus):
         servos = self.servos
         if not self._unwell and self._plain:  # every servo answers, with a clean status
             status = self._status_seen
+            pack = self._packing(reg, ids, support)
+            if pack is not None:  # a present block of every servo: ``_raw``'s layout, at once
+                ticks, loads = now
+                for sid, i, ps, preg, ls, lreg, rest in pack:
+                    status[sid] = 0
+                    v = rest | (encode_value(preg, ticks[i]) << ps)
+                    out[sid] = v if lreg is None else v | (encode_value(lreg, loads[i]) << ls)
+                return out
             for sid in ids:
                 if support is None or getattr(servos[sid], support):
                     status[sid] = 0
@@ -559,6 +577,30 @@ class MockBus(Bus):
             answers = support is None or getattr(servos[sid], support)
             out[sid] = self._raw(sid, reg, now) if answers and self._answers(sid, is_read=True) else None
         return out
+
+    def _packing(self, reg: Register, ids: list[int], support: str | None) -> tuple | None:
+        """For a group read of ``reg`` from ``ids`` where it is every servo's present block (a byte
+        range holding its present position) and every servo answers (``support``): per servo
+        ``(id, index, position shift, register, load shift, register or None, the rest)`` of its
+        ``_layout``; else None. Kept with the layouts (cleared when they are)."""
+        key = ("pack", reg.address, reg.size, tuple(ids), support)
+        if key in self._layouts:
+            return self._layouts[key]
+        pack: list[tuple] | None = []
+        for sid in ids:
+            if (reg.address, reg.size) in self._names[sid] or (
+                support is not None and not getattr(self.servos[sid], support)
+            ):
+                pack = None
+                break
+            pos, load, rest = self._layout(sid, reg)
+            if pos is None:
+                pack = None
+                break
+            ls, lreg = (0, None) if load is None else load
+            pack.append((sid, self._index[sid], pos[0], pos[1], ls, lreg, rest))  # type: ignore[union-attr]
+        hit = self._layouts[key] = None if pack is None else tuple(pack)
+        return hit
 
     def _sync_read(self, reg: Register, ids: list[int]) -> dict[int, int | None]:
         return self._group_read(reg, ids, "sync_read")
