@@ -201,20 +201,24 @@ class Driver:
             ((name, bus),) = self.buses.items()
             got = bus.read_present_arrays(self._ids_on[name])
             read = PresentRead(self.jointmap.ids, got.positions, got.loads, got.ok, got.load_ok & wanted,
-                               got.readings)  # fmt: skip
+                               got.times, got.attempts, got.faults, got.errors)  # fmt: skip
             self._check_stale(read, self.clock())
             return read
         positions, loads = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
         ok, load_ok = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
-        readings: dict[int, Reading] = {}
-        read = PresentRead(self.jointmap.ids, positions, loads, ok, load_ok, readings)
+        times, attempts = np.full(n, np.nan), np.zeros(n, dtype=np.int64)
+        faults: dict[int, str] = {}
+        errors: dict[int, str] = {}
+        read = PresentRead(self.jointmap.ids, positions, loads, ok, load_ok, times, attempts, faults, errors)
         done = 0
         for name, bus in self.buses.items():
             rows = self._rows[name]
             got = bus.read_present_arrays(self._ids_on[name])
             positions[rows], loads[rows], ok[rows] = got.positions, got.loads, got.ok
             load_ok[rows] = got.load_ok & wanted[rows]
-            readings.update(got.readings)
+            times[rows], attempts[rows] = got.times, got.attempts
+            faults.update(got.faults)
+            errors.update(got.errors)
             done += len(rows)
             # before the next bus's read adds its retries
             self._check_stale(read, self.clock(), self._read_order[:done])
@@ -225,7 +229,7 @@ class Driver:
         events = []
         self._last_fresh[read.ok] = now
         self._check_stale(read, now)
-        faults = read.faults()
+        faults = read.faults
         for i in self._read_order if faults else ():
             sid = self.jointmap.ids[i]
             fault = faults.get(sid)
@@ -282,7 +286,7 @@ class Driver:
                 sid = self.jointmap.ids[i]
                 raise self._fault(
                     f"stopped answering: no fresh position for {float(now - last):.3f} s "
-                    f"(last error: {read.readings[sid].error})",
+                    f"(last error: {read.errors[sid]})",
                     sid,
                 )
 
@@ -400,7 +404,7 @@ class Driver:
         missing = [i for i in self._read_order if not read.ok[i]]
         if missing:
             sid = self.jointmap.ids[missing[0]]
-            raise self._fault(f"no present position at start-up ({read.readings[sid].error})", sid)
+            raise self._fault(f"no present position at start-up ({read.errors[sid]})", sid)
         # the stale clock starts here: a servo silent from the first cycle on stops
         self._last_fresh[:] = self.clock()
         return {read.ids[i]: int(read.positions[i]) for i in self._read_order}

@@ -109,6 +109,7 @@ class DriveLogWriter:
         self.servo_ids = list(servo_ids)
         self.measured_joints = list(measured_joints)
         self._meas_index = [JOINTS.index(j) for j in self.measured_joints]
+        self._meas_rows = np.array(self._meas_index, dtype=np.intp)
         meta = {"format": FORMAT, "version": __version__, **meta}
         cols = columns(self.servo_ids, self.measured_joints)
         if make_writer is None:
@@ -175,8 +176,11 @@ class DriveLogWriter:
             if rec.q_meas is None:
                 parts.append("," * (len(self._meas_index) - 1))
             else:
-                m = np.asarray(rec.q_meas, dtype=float)[self._meas_index].tolist()
-                parts.append(",".join(["" if v != v else repr(v) for v in m]))
+                m = np.asarray(rec.q_meas, dtype=float)[self._meas_rows]
+                if np.isnan(m).any():  # NaN: not measured (an empty cell)
+                    parts.append(",".join(["" if v != v else repr(v) for v in m.tolist()]))
+                else:
+                    parts.append(",".join(map(repr, m.tolist())))
         goals, positions, loads = rec.goals, rec.positions, rec.loads
         temps, volts = rec.temperatures or {}, rec.volts or {}
         plain = None if temps or volts else self._plain_servo_cells(goals, positions, loads)
@@ -206,11 +210,13 @@ class DriveLogWriter:
         if not ids:
             return None
         try:
-            flat = [v for sid in ids for v in (goals[sid], positions[sid], loads[sid])]
+            g, p, v = [goals[s] for s in ids], [positions[s] for s in ids], [loads[s] for s in ids]
         except KeyError:
             return None
-        if any(type(v) is not int for v in flat):
+        flat = g + p + v
+        if set(map(type, flat)) != {int}:
             return None
+        flat[0::3], flat[1::3], flat[2::3] = g, p, v
         if self._template is None:
             self._template = ",".join(["%d,%d,%d,1,,"] * len(ids))
         return self._template % tuple(flat)

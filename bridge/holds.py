@@ -172,4 +172,5 @@ def _present(
 
     p, ok = arrays(positions)
     v, load_ok = arrays(loads)
-    return PresentRead(ids, p, v, ok, load_ok, {})
+    nan, zero = np.full(len(ids), np.nan), np.zeros(len(ids), dtype=np.int64)
+    return PresentRead(ids, p, v, ok, load_ok, nan, zero, {}, {})

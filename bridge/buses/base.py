@@ -251,6 +251,7 @@ class Bus(ABC):
         self._status_cache: dict[tuple[str, int], StatusDecode] = {}
         # (item name, servo IDs) -> how a transaction on them is grouped (``servos`` is fixed once made)
         self._plans: dict[tuple[str, tuple[int, ...]], tuple[_Group, ...]] = {}
+        self._present_blocks: dict[tuple[int, ...], tuple] = {}  # IDs -> ``_blocks_of``
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -483,21 +484,29 @@ class Bus(ABC):
         positions: dict[int, Reading] = {}
         out_loads: dict[int, Reading] = {}
         wanted_set = set(wanted)
-        for sid, p, load in zip(read.ids, read.positions.tolist(), read.loads.tolist(), strict=True):
-            r = read.readings[sid]
-            if r.ok:
-                # the same reply: the same ok, time, attempts and fault (``replace`` without its cost)
-                positions[sid] = Reading(p, True, r.time, None, r.attempts, r.fault)
+        for sid, p, load, ok, t, tries in zip(
+            read.ids,
+            read.positions.tolist(),
+            read.loads.tolist(),
+            read.ok.tolist(),
+            read.times.tolist(),
+            read.attempts.tolist(),
+            strict=True,
+        ):
+            fault = read.faults.get(sid)
+            if ok:
+                # the same reply: the same ok, time, attempts and fault
+                positions[sid] = Reading(p, True, t, None, tries, fault)
             else:
-                positions[sid] = r
+                positions[sid] = Reading(None, False, None, error=read.errors[sid], attempts=tries)
             if sid not in wanted_set:
                 continue
             if present_block(self.servos[sid]).load is None:
                 out_loads[sid] = self._no_load(sid)
-            elif r.ok:
-                out_loads[sid] = Reading(load, True, r.time, None, r.attempts, r.fault)
+            elif ok:
+                out_loads[sid] = Reading(load, True, t, None, tries, fault)
             else:
-                out_loads[sid] = r
+                out_loads[sid] = positions[sid]
         return positions, {sid: out_loads[sid] for sid in wanted if sid in out_loads}
 
     def read_present_arrays(self, ids: Iterable[int] | None = None) -> PresentRead:
@@ -507,35 +516,48 @@ class Bus(ABC):
         ``load_ok`` False: use the masks, never the value, of a failed read."""
         self._require_open()
         ids = self._check_ids(ids)
-        raw = self._read_plan(self._plan(PRESENT_BLOCK, ids), ids, None)
-        servos = self.servos
-        positions, loads, ok, load_ok = [], [], [], []
-        for sid in ids:
-            r = raw[sid]
-            block = present_block(servos[sid])
-            if r.ok:
-                position, load = block.split(r.value)  # type: ignore[arg-type]
-                positions.append(position)
-                ok.append(True)
-                if load is None:
-                    loads.append(0)
-                    load_ok.append(False)
-                else:
-                    loads.append(load)
-                    load_ok.append(True)
-            else:
-                positions.append(0)
-                loads.append(0)
-                ok.append(False)
-                load_ok.append(False)
+        values, times, tries, faults, errors = self._read_plan_raw(self._plan(PRESENT_BLOCK, ids), ids)
+        n = len(ids)
+        ok = np.fromiter((sid in values for sid in ids), dtype=bool, count=n)
+        blocks = self._blocks_of(ids)
+        if blocks[0] is not None and not errors:  # one model's block, every servo fresh: at once
+            p, v = blocks[0].split_all([values[sid] for sid in ids])
+            positions = np.array(p, dtype=np.int64)
+            loads = np.zeros(n, dtype=np.int64) if v is None else np.array(v, dtype=np.int64)
+            load_ok = ok if v is not None else np.zeros(n, dtype=bool)
+        else:
+            positions, loads = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+            load_ok = np.zeros(n, dtype=bool)
+            for i, (sid, block) in enumerate(zip(ids, blocks[1], strict=True)):
+                if sid in values:
+                    position, load = block.split(values[sid])
+                    positions[i] = position
+                    if load is not None:
+                        loads[i], load_ok[i] = load, True
         return PresentRead(
             tuple(ids),
-            np.array(positions, dtype=np.int64),
-            np.array(loads, dtype=np.int64),
-            np.array(ok, dtype=bool),
-            np.array(load_ok, dtype=bool),
-            raw,
+            positions,
+            loads,
+            ok,
+            load_ok,
+            np.array([times.get(sid, np.nan) for sid in ids], dtype=float),
+            np.array([tries[sid] for sid in ids], dtype=np.int64),
+            faults,
+            errors,
         )
+
+    def _blocks_of(self, ids: list[int]):
+        """(the one present block of ``ids``' models, or None when they differ; each servo's block),
+        kept per ID list like the plans."""
+        key = tuple(ids)
+        hit = self._present_blocks.get(key)
+        if hit is None:
+            each = tuple(present_block(self.servos[sid]) for sid in ids)
+            one = each[0] if each and all(b is each[0] for b in each) else None
+            if len(self._present_blocks) >= _MAX_PLANS:
+                self._present_blocks.clear()
+            hit = self._present_blocks[key] = (one, each)
+        return hit
 
     def read_health(
         self, ids: Iterable[int] | None = None
@@ -583,8 +605,34 @@ class Bus(ABC):
     ) -> dict[int, Reading]:
         """Read a plan with retries: {id: Reading}. ``regs``: decode each value with its servo's
         register (sign conventions); None: hand back the raw unsigned value."""
+        values, times, tries, faults, errors = self._read_plan_raw(plan, ids)
+        results: dict[int, Reading] = {}
+        for sid in ids:
+            value = values.get(sid)
+            if value is None:
+                results[sid] = Reading(None, False, None, error=errors[sid], attempts=tries[sid])
+                continue
+            reg = None if regs is None else regs[sid]
+            results[sid] = Reading(
+                value if reg is None or reg.sign_bit is None else decode_value(reg, value),
+                True,
+                times[sid],
+                None,
+                tries[sid],
+                faults.get(sid),
+            )
+        return results
+
+    def _read_plan_raw(
+        self, plan: tuple[_Group, ...], ids: list[int]
+    ) -> tuple[dict[int, int], dict[int, float], dict[int, int], dict[int, str], dict[int, str]]:
+        """Read a plan with retries, the raw form of ``_read_plan``: ({id: raw value} of the fresh,
+        {id: clock() of its answer}, {id: tries}, {id: fault names} where its status reported a
+        hardware fault with the answer, {id: why} of the servos that failed)."""
         with self._lock:
-            results: dict[int, Reading] = {}
+            values: dict[int, int] = {}
+            times: dict[int, float] = {}
+            faults_at: dict[int, str] = {}
             attempts = dict.fromkeys(ids, 0)
             pending = ids
             reasons: dict[int, str] = {}
@@ -601,33 +649,27 @@ class Bus(ABC):
                 faults = self._faults
                 stats = self.stats
                 for sid in pending:
-                    tries = attempts[sid] = attempts[sid] + 1
+                    attempts[sid] += 1
                     value = raw.get(sid)
                     if value is None:
                         stats.attempt_failures[sid] += 1
                         failed.append(sid)
                         continue
-                    reg = None if regs is None else regs[sid]
+                    values[sid] = value
+                    times[sid] = now
                     fault = faults.get(sid)
-                    results[sid] = Reading(
-                        value if reg is None or reg.sign_bit is None else decode_value(reg, value),
-                        True,
-                        now,
-                        None,
-                        tries,
-                        ", ".join(fault) if fault else None,
-                    )
+                    if fault:
+                        faults_at[sid] = ", ".join(fault)
                     stats.consecutive_failures[sid] = 0
                 pending = failed
             # replies to a failed try may still be on their way: the next transaction settles first
             self._unsettled = bool(pending) or any(n > 1 for n in attempts.values())
+            errors = {}
             for sid in pending:
                 self.stats.read_failures[sid] += 1
                 self.stats.consecutive_failures[sid] += 1
-                results[sid] = Reading(
-                    None, False, None, error=reasons.get(sid, "no reply"), attempts=attempts[sid]
-                )
-            return {sid: results[sid] for sid in ids}
+                errors[sid] = reasons.get(sid, "no reply")
+            return values, times, attempts, faults_at, errors
 
     def write_register(self, servo_id: int, name: str, value: int) -> None:
         """Write one control-table item on one servo, acknowledged, re-tried within the budget.

@@ -33,14 +33,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bridge.servo_models import Register, ServoModel, decode_value
-
-if TYPE_CHECKING:
-    from bridge.buses.base import Reading
 
 __all__ = ["MAX_SPAN", "PresentBlock", "PresentRead", "present_block"]
 
@@ -90,6 +86,18 @@ class PresentBlock:
             0 if load is None else (1 << (8 * load.size)) - 1,
         )
 
+    def split_all(self, raws: list[int]) -> tuple[list[int], list[int] | None]:
+        """``split`` of several raw values at once: (positions, loads or None when the block carries
+        no load), the same arithmetic without a call per value."""
+        limit, ps, pm, ls, lm = self._cuts
+        if not all(0 <= r < limit for r in raws):
+            bad = next(r for r in raws if not 0 <= r < limit)
+            raise OverflowError(f"{bad} does not fit the {self.register.size}-byte present block")
+        positions = _decode_all(self.position, [(r >> ps) & pm for r in raws])
+        if self.load is None:
+            return positions, None
+        return positions, _decode_all(self.load, [(r >> ls) & lm for r in raws])
+
     def split(self, raw: int) -> tuple[int, int | None]:
         """The block's raw value -> (present position, present load or None), signed."""
         limit, ps, pm, ls, lm = self._cuts
@@ -107,9 +115,11 @@ class PresentRead:
     loads: (n,) int64 raw load units, signed; 0 where ``load_ok`` is False.
     ok: (n,) bool: the position came from this read (fresh).
     load_ok: (n,) bool: the load did (``ok``, and the model's block carries a load).
-    readings: {id: that servo's read of its block}: ``time``, ``attempts``, ``fault`` (the hardware
-        faults its status reported, or None) and, where it failed, ``error``; its ``value`` is the
-        block's raw unsigned value (None where it failed), not a position.
+    times: (n,) float: ``clock()`` when each fresh answer arrived; NaN where the read failed.
+    attempts: (n,) int: the tries each servo took (or were spent before giving up).
+    faults: {id: fault names ("overload, overheating")} of the servos whose status reported a
+        hardware fault with their answer (a fresh value can carry a fault).
+    errors: {id: why} of the servos whose read failed.
     """
 
     ids: tuple[int, ...]
@@ -117,11 +127,21 @@ class PresentRead:
     loads: np.ndarray
     ok: np.ndarray
     load_ok: np.ndarray
-    readings: Mapping[int, Reading]
+    times: np.ndarray
+    attempts: np.ndarray
+    faults: Mapping[int, str]
+    errors: Mapping[int, str]
 
-    def faults(self) -> dict[int, str]:
-        """{id: fault names} of the servos whose status reported a hardware fault with this read."""
-        return {sid: r.fault for sid, r in self.readings.items() if r.fault}
+
+def _decode_all(reg: Register, raws: list[int]) -> list[int]:
+    """``decode_value(reg, raw)`` of each raw value."""
+    if reg.sign_bit is None:
+        return raws
+    if reg.sign_magnitude:
+        sign = 1 << reg.sign_bit
+        return [-(r & (sign - 1)) if r & sign else r for r in raws]
+    half = 1 << (8 * reg.size - 1)  # two's complement: minus 2^bits where the top bit is set
+    return [r - ((r & half) << 1) for r in raws]
 
 
 # id(model) -> (model, its block). Keyed by the record, not its name: a hand file may define a model

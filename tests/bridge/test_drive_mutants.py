@@ -304,7 +304,7 @@ def test_read_asks_the_bus_for_the_hands_servos_only():
     for bus in driver.buses.values():
         bus.open()
     read = driver._read("close")
-    assert set(read.ids) == set(read.readings) == set(driver.hand.ids)
+    assert set(read.ids) == set(driver.hand.ids) and not read.errors
     assert read.ok.all() and read.load_ok.all()
 
 
@@ -322,7 +322,12 @@ def _read_of(driver, readings, loads_ok=True):
     rs = {sid: readings.get(sid, _reading()) for sid in ids}
     ok = np.array([rs[sid].ok for sid in ids], dtype=bool)
     pos = np.array([rs[sid].value if rs[sid].ok else 0 for sid in ids], dtype=np.int64)
-    return PresentRead(ids, pos, np.zeros_like(pos), ok, ok & loads_ok, rs)
+    faults = {sid: r.fault for sid, r in rs.items() if r.ok and r.fault}
+    errors = {sid: r.error for sid, r in rs.items() if not r.ok}
+    times = np.array([0.0 if rs[sid].ok else np.nan for sid in ids])
+    return PresentRead(
+        ids, pos, np.zeros_like(pos), ok, ok & loads_ok, times, ok.astype(np.int64), faults, errors
+    )
 
 
 def _fresh_at(driver, times):

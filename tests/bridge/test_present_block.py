@@ -86,3 +86,48 @@ def test_a_load_too_far_from_the_position_is_not_read_at_all():
         positions, loads = bus.read_present()
     assert positions[1].value == 99
     assert not loads[1].ok and "too far" in loads[1].error
+
+
+def test_splitting_many_blocks_at_once_is_splitting_each():
+    import random
+
+    rng = random.Random(15)
+    noload = dataclasses.replace(get_model("sts3215"), name="sts-noload", load_register=None)
+    for m in [*MODELS.values(), noload]:
+        block = present_block(m)
+        limit = 1 << (8 * block.length)
+        edges = [0, 1, limit - 1, limit >> 1, (limit >> 1) - 1]
+        raws = edges + [rng.randrange(limit) for _ in range(200)]
+        positions, loads = block.split_all(raws)
+        each = [block.split(r) for r in raws]
+        assert positions == [p for p, _ in each], m.name
+        assert loads == (None if block.load is None else [load for _, load in each]), m.name
+        with pytest.raises(OverflowError):
+            block.split_all([*raws, limit])
+
+
+def test_the_array_read_is_the_readings_read():
+    # read_present_arrays and read_present: the same read, the same values, masks for failed reads
+    clock = ManualClock()
+    bus = MockBus(servos={1: "xl330-m288", 2: "sts3215", 3: "ax-12a", 4: "xl330-m288"}, clock=clock)
+    with bus:
+        bus.set_torque([1, 2, 3, 4], True)
+        bus.write_goals({1: 2100, 2: 2000, 3: 600, 4: 1000})
+        clock.advance(0.004)  # moving: positions off centre, loads reported
+        bus.fail_reads(3, count=3)
+        bus.set_fault(4, "overload")
+        read = bus.read_present_arrays()
+        assert read.ids == (1, 2, 3, 4) and read.ok.tolist() == [True, True, False, True]
+        assert read.load_ok.tolist() == [True, True, False, True]
+        assert read.positions[2] == 0 and read.loads[2] == 0  # a failed read is no value
+        assert read.errors == {3: "no reply (timeout)"} and set(read.faults) == {4}
+        bus.fail_reads(3, count=3)
+        positions, loads = bus.read_present()
+        for i, sid in enumerate(read.ids):
+            p, load = positions[sid], loads[sid]
+            assert (p.ok, load.ok) == (bool(read.ok[i]), bool(read.load_ok[i]))
+            if p.ok:
+                assert (p.value, load.value) == (read.positions[i], read.loads[i])
+                assert p.fault == load.fault == read.faults.get(sid)
+            else:
+                assert p.value is None and p.error == read.errors[sid]
