@@ -187,6 +187,37 @@ def decode_value(reg: Register, raw: int) -> int:
     return raw - (1 << bits) if raw & (1 << (bits - 1)) else raw
 
 
+def encode_all(reg: Register, values: list[int]) -> list[int]:
+    """``encode_value(reg, v)`` of each value (the same errors, for the first that does not fit)."""
+    bits = 8 * reg.size
+    if reg.sign_bit is None:
+        lo, hi = 0, (1 << bits) - 1
+    elif reg.sign_magnitude:
+        lo, hi = -((1 << reg.sign_bit) - 1), (1 << reg.sign_bit) - 1
+    else:
+        lo, hi = -(1 << (bits - 1)), (1 << (bits - 1)) - 1
+    if not values or not (lo <= min(values) and max(values) <= hi):
+        return [encode_value(reg, v) for v in values]
+    if reg.sign_bit is None:
+        return list(values)
+    if reg.sign_magnitude:
+        sign = 1 << reg.sign_bit
+        return [(-v) | sign if v < 0 else v for v in values]
+    mask = (1 << bits) - 1
+    return [v & mask for v in values]
+
+
+def decode_all(reg: Register, raws: list[int]) -> list[int]:
+    """``decode_value(reg, raw)`` of each raw value."""
+    if reg.sign_bit is None:
+        return list(raws)
+    if reg.sign_magnitude:
+        sign = 1 << reg.sign_bit
+        return [-(r & (sign - 1)) if r & sign else r for r in raws]
+    half = 1 << (8 * reg.size - 1)  # two's complement: minus 2^bits where the top bit is set
+    return [r - ((r & half) << 1) for r in raws]
+
+
 def to_bytes(model: ServoModel, reg: Register, raw: int) -> bytes:
     """Raw register value -> bytes in the model's byte order."""
     return raw.to_bytes(reg.size, model.byte_order)

@@ -41,7 +41,7 @@ from bridge.buses.health import health_block
 from bridge.buses.present import PresentRead, present_block
 from bridge.buses.serialport import port_error
 from bridge.errors import BusError, BusTimeoutError, PortError, SafetyError, ServoFaultError
-from bridge.servo_models import Register, ServoModel, decode_value, encode_value, get_model
+from bridge.servo_models import Register, ServoModel, decode_value, encode_all, encode_value, get_model
 
 __all__ = [
     "PRESENT_BLOCK",
@@ -136,7 +136,7 @@ class _Group:
     servo's register (what goes on the wire); ``regs`` each servo's own (for its sign encoding).
     ``fast``: the sync op is a FAST_SYNC_READ (every servo of ``sync`` has it)."""
 
-    __slots__ = ("fast", "ids", "reg", "regs", "regs_by_id", "single", "sync")
+    __slots__ = ("fast", "ids", "reg", "regs", "regs_by_id", "single", "sync", "uniform")
 
     def __init__(
         self, reg: Register, ids: tuple[int, ...], regs: tuple[Register, ...], sync, single, fast=False
@@ -148,6 +148,7 @@ class _Group:
         self.single: list[int] = single  # read one by one (protocol or model has no sync read)
         self.fast: bool = fast
         self.regs_by_id = dict(zip(ids, regs, strict=True))
+        self.uniform = all(r == reg for r in regs)  # every servo's item is the first's: encoded at once
 
 
 SYNC_READ_MODES = ("auto", "on", "off")  # a bus's ``sync_read`` setting (hand file ``buses.<name>``)
@@ -957,7 +958,10 @@ class Bus(ABC):
         """Encode and send {id: value} of item ``name``: one sync-write packet per register group."""
         with self._lock:
             for g in self._plan(name, values):
-                raw = {sid: encode_value(reg, values[sid]) for sid, reg in g.regs_by_id.items()}
+                if g.uniform:
+                    raw = dict(zip(g.ids, encode_all(g.reg, [values[sid] for sid in g.ids]), strict=True))
+                else:
+                    raw = {sid: encode_value(reg, values[sid]) for sid, reg in g.regs_by_id.items()}
                 self.stats.packets_sent += 1
                 self._call(self._sync_write, g.reg, raw)
 

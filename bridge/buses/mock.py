@@ -37,7 +37,7 @@ import numpy as np
 
 from bridge.buses.base import Bus, StatusDecode
 from bridge.errors import BusError
-from bridge.servo_models import Register, ServoModel, decode_value, encode_value
+from bridge.servo_models import Register, ServoModel, decode_all, decode_value, encode_all, encode_value
 
 __all__ = ["HISTORY", "ManualClock", "MockBus", "MockServo", "MockWrite", "Obstacle"]
 
@@ -248,7 +248,10 @@ class MockBus(Bus):
             self.mock_servos[sid] = MockServo(self, i, model, regs)
         # (sid, address, size) -> block layout; ("pack", address, size, ids, support) -> ``_packing``
         self._layouts: dict[tuple, tuple | None] = {}
-        self._signed: dict[tuple[int, int], dict[int, Register | None]] = {}  # (address, size) -> id -> item
+        self._signed: dict[tuple[int, int], dict[int, Register | None]] = {}
+        self._rows: dict[
+            tuple[int, ...], np.ndarray
+        ] = {}  # IDs -> rows (``_rows_of``)  # (address, size) -> id -> item
         # a subclass that changes what a servo answers (tests do) always takes the per-servo path
         self._plain = (
             type(self)._answers is MockBus._answers and type(self)._status_byte is MockBus._status_byte
@@ -483,13 +486,20 @@ class MockBus(Bus):
             if sid not in signed:
                 r = self.servos[sid].reg(self._name(sid, reg))
                 signed[sid] = r if r.sign_bit is not None else None
-        values = {sid: v if signed[sid] is None else decode_value(signed[sid], v) for sid, v in raw.items()}
+        first = signed[ids[0]]
+        if all(signed[sid] == first for sid in ids):  # one sign convention: decoded at once
+            got = list(raw.values())
+            values = dict(zip(ids, got if first is None else decode_all(first, got), strict=True))
+        else:
+            values = {
+                sid: v if signed[sid] is None else decode_value(signed[sid], v) for sid, v in raw.items()
+            }
         now = self._clock()
         if self.writes.limit != 0:
             self.writes.append(MockWrite(now, "sync", name, values))
         if name == "goal_position":  # every cycle of a drive: at once
-            idx = np.fromiter((self._index[sid] for sid in ids), dtype=np.intp, count=len(ids))
-            v = np.fromiter(values.values(), dtype=float, count=len(ids))
+            idx = self._rows_of(tuple(ids))
+            v = np.array(list(values.values()), dtype=float)
             hears = np.ones(len(ids), dtype=bool)
             if self._unwell:
                 hears = np.array([not self.mock_servos[sid].silent for sid in ids])
@@ -506,6 +516,15 @@ class MockBus(Bus):
                     refused[sid] = value
         if refused:
             self.refused.append(MockWrite(now, "sync", name, refused))
+
+    def _rows_of(self, ids: tuple[int, ...]) -> np.ndarray:
+        """The motion arrays' rows of ``ids`` (kept per ID list)."""
+        rows = self._rows.get(ids)
+        if rows is None:
+            if len(self._rows) >= 64:
+                self._rows.clear()
+            rows = self._rows[ids] = np.array([self._index[sid] for sid in ids], dtype=np.intp)
+        return rows
 
     def _layout(self, sid: int, reg: Register) -> tuple:
         """How servo ``sid`` fills the byte range ``reg`` (the present block): ``(position shift and
@@ -561,7 +580,18 @@ class MockBus(Bus):
             pack = self._packing(reg, ids, support)
             if pack is not None:  # a present block of every servo: ``_raw``'s layout, at once
                 ticks, loads = now
-                for sid, i, ps, preg, ls, lreg, rest in pack:
+                each, one = pack
+                if one is not None:  # one layout (one model): each item encoded at once
+                    ps, preg, ls, lreg, rest, rows, sids = one
+                    pe = encode_all(preg, [ticks[i] for i in rows])
+                    if lreg is None:
+                        got = [rest | (p << ps) for p in pe]
+                    else:
+                        le = encode_all(lreg, [loads[i] for i in rows])
+                        got = [rest | (p << ps) | (v << ls) for p, v in zip(pe, le, strict=True)]
+                    status.update(dict.fromkeys(sids, 0))
+                    return dict(zip(sids, got, strict=True))
+                for sid, i, ps, preg, ls, lreg, rest in each:
                     status[sid] = 0
                     v = rest | (encode_value(preg, ticks[i]) << ps)
                     out[sid] = v if lreg is None else v | (encode_value(lreg, loads[i]) << ls)
@@ -582,7 +612,9 @@ class MockBus(Bus):
         """For a group read of ``reg`` from ``ids`` where it is every servo's present block (a byte
         range holding its present position) and every servo answers (``support``): per servo
         ``(id, index, position shift, register, load shift, register or None, the rest)`` of its
-        ``_layout``; else None. Kept with the layouts (cleared when they are)."""
+        ``_layout``, and where every servo has the same layout ``(position shift, register, load
+        shift, register, the rest, the indices, the IDs)``, else None; or None. Kept with the
+        layouts (cleared when they are)."""
         key = ("pack", reg.address, reg.size, tuple(ids), support)
         if key in self._layouts:
             return self._layouts[key]
@@ -599,7 +631,13 @@ class MockBus(Bus):
                 break
             ls, lreg = (0, None) if load is None else load
             pack.append((sid, self._index[sid], pos[0], pos[1], ls, lreg, rest))  # type: ignore[union-attr]
-        hit = self._layouts[key] = None if pack is None else tuple(pack)
+        if pack is None:
+            self._layouts[key] = None
+            return None
+        one = None
+        if pack and all(p[2:] == pack[0][2:] for p in pack):
+            one = (*pack[0][2:], [p[1] for p in pack], [p[0] for p in pack])
+        hit = self._layouts[key] = (tuple(pack), one)
         return hit
 
     def _sync_read(self, reg: Register, ids: list[int]) -> dict[int, int | None]:

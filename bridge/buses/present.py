@@ -36,7 +36,7 @@ from functools import cached_property
 
 import numpy as np
 
-from bridge.servo_models import Register, ServoModel, decode_value
+from bridge.servo_models import Register, ServoModel, decode_all, decode_value
 
 __all__ = ["MAX_SPAN", "PresentBlock", "PresentRead", "present_block"]
 
@@ -93,10 +93,10 @@ class PresentBlock:
         if not all(0 <= r < limit for r in raws):
             bad = next(r for r in raws if not 0 <= r < limit)
             raise OverflowError(f"{bad} does not fit the {self.register.size}-byte present block")
-        positions = _decode_all(self.position, [(r >> ps) & pm for r in raws])
+        positions = decode_all(self.position, [(r >> ps) & pm for r in raws])
         if self.load is None:
             return positions, None
-        return positions, _decode_all(self.load, [(r >> ls) & lm for r in raws])
+        return positions, decode_all(self.load, [(r >> ls) & lm for r in raws])
 
     def split(self, raw: int) -> tuple[int, int | None]:
         """The block's raw value -> (present position, present load or None), signed."""
@@ -131,17 +131,6 @@ class PresentRead:
     attempts: np.ndarray
     faults: Mapping[int, str]
     errors: Mapping[int, str]
-
-
-def _decode_all(reg: Register, raws: list[int]) -> list[int]:
-    """``decode_value(reg, raw)`` of each raw value."""
-    if reg.sign_bit is None:
-        return raws
-    if reg.sign_magnitude:
-        sign = 1 << reg.sign_bit
-        return [-(r & (sign - 1)) if r & sign else r for r in raws]
-    half = 1 << (8 * reg.size - 1)  # two's complement: minus 2^bits where the top bit is set
-    return [r - ((r & half) << 1) for r in raws]
 
 
 # id(model) -> (model, its block). Keyed by the record, not its name: a hand file may define a model

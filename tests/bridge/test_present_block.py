@@ -131,3 +131,34 @@ def test_the_array_read_is_the_readings_read():
                 assert p.fault == load.fault == read.faults.get(sid)
             else:
                 assert p.value is None and p.error == read.errors[sid]
+
+
+def test_encoding_and_decoding_many_values_is_each_one():
+    import random
+
+    from bridge.servo_models import decode_all, decode_value, encode_all, encode_value
+
+    rng = random.Random(16)
+    regs = [
+        Register(0, 2),  # unsigned
+        Register(0, 4, sign_bit=31),  # two's complement
+        Register(0, 2, sign_bit=15),
+        Register(0, 2, sign_bit=15, sign_magnitude=True),  # Feetech position
+        Register(0, 2, sign_bit=10, sign_magnitude=True),  # Feetech / AX load
+    ]
+    for reg in regs:
+        limit = 1 << (8 * reg.size)
+        raws = [0, 1, limit - 1, limit >> 1] + [rng.randrange(limit) for _ in range(300)]
+        if reg.sign_magnitude:
+            raws = [r & ((1 << (reg.sign_bit + 1)) - 1) for r in raws]  # no bits above the sign
+        values = decode_all(reg, raws)
+        assert values == [decode_value(reg, r) for r in raws]
+        assert encode_all(reg, values) == [encode_value(reg, v) for v in values]
+        too_big = 1 << (8 * reg.size)
+        for bad in ([*values, too_big], [-too_big, *values]):
+            with pytest.raises(ValueError) as err:
+                encode_all(reg, bad)
+            with pytest.raises(ValueError) as one:
+                [encode_value(reg, v) for v in bad]
+            assert str(err.value) == str(one.value)
+    assert encode_all(regs[0], []) == [] and decode_all(regs[0], []) == []
