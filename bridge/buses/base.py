@@ -250,6 +250,7 @@ class Bus(ABC):
         self._unsettled = False  # the last transaction had a failed try, whose replies may still come
         # (model name, error byte) -> StatusDecode: _decode_status is a pure function of the two
         self._status_cache: dict[tuple[str, int], StatusDecode] = {}
+        self._zero: dict[int, StatusDecode] | None = None  # ``_zero_decodes``, made on first use
         # (item name, servo IDs) -> how a transaction on them is grouped (``servos`` is fixed once made)
         self._plans: dict[tuple[str, tuple[int, ...]], tuple[_Group, ...]] = {}
         self._present_blocks: dict[tuple[int, ...], tuple] = {}  # IDs -> ``_blocks_of``
@@ -784,8 +785,15 @@ class Bus(ABC):
     def _absorb_statuses(self, *, detail_ok: bool = True) -> dict[int, StatusDecode]:
         """Decode the status bytes the last hook recorded; update faults; return them per servo."""
         seen, self._status_seen = self._status_seen, {}
-        decoded = {}
         last, servos, cache = self._last_status, self.servos, self._status_cache
+        if not any(seen.values()):  # every status clean (the usual read): the loop below, at once
+            zero = self._zero_decodes()
+            if zero is not None and seen.keys() <= zero.keys():
+                last.update(seen)
+                decoded = {sid: zero[sid] for sid in seen}
+                self._faults.update({sid: dec.faults for sid, dec in decoded.items()})
+                return decoded
+        decoded = {}
         for sid, byte in seen.items():
             previous = last.get(sid)
             last[sid] = byte
@@ -807,6 +815,19 @@ class Bus(ABC):
             self._faults[sid] = faults
             decoded[sid] = dec
         return decoded
+
+    def _zero_decodes(self) -> dict[int, StatusDecode] | None:
+        """{id: the decode of an error byte of 0} for every servo of the bus (from the status cache),
+        or None where one of them says "ask for the detail" (then each status goes the long way)."""
+        if self._zero is None:
+            zero = {}
+            for sid, model in self.servos.items():
+                dec = self._status_cache.get((model.name, 0))
+                if dec is None:
+                    dec = self._status_cache[(model.name, 0)] = self._decode_status(model, 0)
+                zero[sid] = dec
+            self._zero = zero if not any(d.detail for d in zero.values()) else {}
+        return self._zero or None
 
     def _hardware_detail(self, sid: int, model: ServoModel) -> tuple[str, ...]:
         reg = model.reg("hardware_error_status")
