@@ -119,6 +119,7 @@ class JointMap:
         self.tick_max = np.array([s.calibration.max for s in servos], dtype=np.int64)
         self.speed = np.array([s.speed_limit for s in servos], dtype=float)
         self.mapped = (self.A != 0).any(axis=0)
+        self._all_mapped = bool(self.mapped.all())
         self.joint_lo = np.full(nj, -np.inf)
         self.joint_hi = np.full(nj, np.inf)
         for j, (lo, hi) in hand.joint_limits.items():
@@ -228,7 +229,10 @@ class JointMap:
         s = (np.asarray(ticks, dtype=float) - self.zero) * self._tick_scale - self.offset
         finite = np.isfinite(s)
         if finite.all():
-            q[self.mapped] = (base + self._pinv @ (s - self.A @ base))[self.mapped]
+            solved = base + self._pinv @ (s - self.A @ base)
+            if self._all_mapped:  # every joint mapped: the solution is the pose
+                return solved
+            q[self.mapped] = solved[self.mapped]
             return q
         solved = base + self._pinv @ (np.where(finite, s, 0.0) - self.A @ base)
         q[self.mapped] = solved[self.mapped]

@@ -487,7 +487,7 @@ class MockBus(Bus):
                 r = self.servos[sid].reg(self._name(sid, reg))
                 signed[sid] = r if r.sign_bit is not None else None
         first = signed[ids[0]]
-        if all(signed[sid] == first for sid in ids):  # one sign convention: decoded at once
+        if all(signed[sid] is first or signed[sid] == first for sid in ids):  # one convention: at once
             got = list(raw.values())
             values = dict(zip(ids, got if first is None else decode_all(first, got), strict=True))
         else:
@@ -506,7 +506,12 @@ class MockBus(Bus):
             ok = hears & (self._lim_lo[idx] <= v) & (v <= self._lim_hi[idx])
             self._goal[idx[ok]] = v[ok]
             self._loads_due = True
-            refused = {sid: values[sid] for sid, bad in zip(ids, hears & ~ok, strict=True) if bad}
+            if ok.all():
+                refused = {}
+            else:
+                refused = {
+                    sid: values[sid] for sid, bad in zip(ids, (hears & ~ok).tolist(), strict=True) if bad
+                }
         else:
             refused = {}
             for sid, value in values.items():
