@@ -311,27 +311,16 @@ class Driver:
         from sim.infra.errors import OutputError
 
         ids = read.ids
-        ok, load_ok = read.ok.tolist(), read.load_ok.tolist()
-        positions = dict(
-            zip(
-                ids, [p if f else None for p, f in zip(read.positions.tolist(), ok, strict=True)], strict=True
-            )
-        )
+        positions = _fresh(ids, read.positions, read.ok)
         mode = self.config.read_loads
         if mode == "always":  # every load is handed on: None where it is not fresh
-            loads = dict(
-                zip(
-                    ids,
-                    [v if f else None for v, f in zip(read.loads.tolist(), load_ok, strict=True)],
-                    strict=True,
-                )
-            )
+            loads = _fresh(ids, read.loads, read.load_ok)
         else:  # only the servos whose loads were asked for this cycle
             close, other = self._wanted_loads[mode]
             wanted = (close if phase == "close" else other).tolist()
             loads = {
                 sid: v if f else None
-                for sid, v, f, w in zip(ids, read.loads.tolist(), load_ok, wanted, strict=True)
+                for sid, v, f, w in zip(ids, read.loads.tolist(), read.load_ok.tolist(), wanted, strict=True)
                 if w
             }
         try:
@@ -589,6 +578,17 @@ class Driver:
             target = self.source.next()
         result.held_joints = {j: h.at for j, h in self.holds.ever.items()}
         result.sensed_contacts = self.holds.report()
+
+
+def _fresh(ids: tuple[int, ...], values: np.ndarray, fresh: np.ndarray) -> dict[int, int | None]:
+    """{id: value} for a log row, None where the value is not fresh (never an old value)."""
+    if fresh.all():
+        return dict(zip(ids, values.tolist(), strict=True))
+    return dict(
+        zip(
+            ids, [v if f else None for v, f in zip(values.tolist(), fresh.tolist(), strict=True)], strict=True
+        )
+    )
 
 
 def _torque_text(hand: Hand, failures: list) -> str:

@@ -59,6 +59,7 @@ class ContactHolds:
             [np.nan if s.load_threshold is None else s.load_threshold for s in self._servos], dtype=float
         )
         self._release = RELEASE_FRACTION * self._threshold
+        self._carried: dict[str, tuple[int, ...]] = {}  # joint -> ``carried_particles`` (names only)
         self._flexions = tuple([j for j in s.joints if j.endswith(FLEXION_SUFFIXES)] for s in self._servos)
 
     def update(
@@ -146,7 +147,11 @@ class ContactHolds:
     def sensed(self) -> tuple[dict[str, float], list[int]]:
         """For the simulation: {held joint: measured angle}, and the hand particles in contact (the
         phalanges each held joint carries)."""
-        touched = sorted({i for j in self.holds for i in carried_particles(j)})
+        carried = self._carried
+        for j in self.holds:
+            if j not in carried:
+                carried[j] = tuple(carried_particles(j))
+        touched = sorted({i for j in self.holds for i in carried[j]})
         return {j: h.at for j, h in self.holds.items()}, touched
 
     def report(self) -> dict[str, dict[str, float]]:
