@@ -650,6 +650,15 @@ class Bus(ABC):
                 failed = []
                 faults = self._faults
                 stats = self.stats
+                if not attempt and all(raw.get(sid) is not None for sid in pending):
+                    # every servo answered the first try (the usual read): the loop below, at once
+                    values = {sid: raw[sid] for sid in pending}
+                    times = dict.fromkeys(pending, now)
+                    attempts = dict.fromkeys(pending, 1)
+                    faults_at = {sid: ", ".join(f) for sid in pending if (f := faults.get(sid))}
+                    dict.update(stats.consecutive_failures, dict.fromkeys(pending, 0))
+                    pending = []
+                    break
                 for sid in pending:
                     attempts[sid] += 1
                     value = raw.get(sid)
