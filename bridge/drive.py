@@ -560,7 +560,8 @@ class Driver:
             if target.phase in ("close", "lift", "carry"):
                 events.extend(self.holds.update_arrays(read, q))
             self.source.sense(*self.holds.sensed())
-            result.read_failures += len(read.ok) - int(np.count_nonzero(read.ok))
+            order = self._read_order  # the servos read (a hand's buses not given are not)
+            result.read_failures += len(order) - int(np.count_nonzero(read.ok[order]))
             self._log(
                 self.clock() - self._t0,
                 target.phase,

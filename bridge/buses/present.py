@@ -107,7 +107,7 @@ class PresentBlock:
         return decode_value(self.position, (raw >> ps) & pm), load
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: compare the fields, not the reads
 class PresentRead:
     """One read of present blocks as arrays, in the order of ``ids`` (``Bus.read_present_arrays``).
 
