@@ -35,13 +35,24 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import ClassVar
 
+import numpy as np
+
 from bridge.buses.health import health_block
-from bridge.buses.present import present_block
+from bridge.buses.present import PresentRead, present_block
 from bridge.buses.serialport import port_error
 from bridge.errors import BusError, BusTimeoutError, PortError, SafetyError, ServoFaultError
-from bridge.servo_models import Register, ServoModel, decode_value, encode_value, get_model
+from bridge.servo_models import Register, ServoModel, decode_value, encode_all, encode_value, get_model
 
-__all__ = ["PRESENT_BLOCK", "SYNC_READ_MODES", "Bus", "BusStats", "Reading", "StatusDecode", "fresh_values"]
+__all__ = [
+    "PRESENT_BLOCK",
+    "SYNC_READ_MODES",
+    "Bus",
+    "BusStats",
+    "PresentRead",
+    "Reading",
+    "StatusDecode",
+    "fresh_values",
+]
 
 
 @dataclass(frozen=True)
@@ -125,7 +136,7 @@ class _Group:
     servo's register (what goes on the wire); ``regs`` each servo's own (for its sign encoding).
     ``fast``: the sync op is a FAST_SYNC_READ (every servo of ``sync`` has it)."""
 
-    __slots__ = ("fast", "ids", "reg", "regs", "regs_by_id", "single", "sync")
+    __slots__ = ("fast", "ids", "reg", "regs", "regs_by_id", "single", "sync", "uniform")
 
     def __init__(
         self, reg: Register, ids: tuple[int, ...], regs: tuple[Register, ...], sync, single, fast=False
@@ -137,6 +148,7 @@ class _Group:
         self.single: list[int] = single  # read one by one (protocol or model has no sync read)
         self.fast: bool = fast
         self.regs_by_id = dict(zip(ids, regs, strict=True))
+        self.uniform = all(r == reg for r in regs)  # every servo's item is the first's: encoded at once
 
 
 SYNC_READ_MODES = ("auto", "on", "off")  # a bus's ``sync_read`` setting (hand file ``buses.<name>``)
@@ -238,8 +250,10 @@ class Bus(ABC):
         self._unsettled = False  # the last transaction had a failed try, whose replies may still come
         # (model name, error byte) -> StatusDecode: _decode_status is a pure function of the two
         self._status_cache: dict[tuple[str, int], StatusDecode] = {}
+        self._zero: dict[int, StatusDecode] | None = None  # ``_zero_decodes``, made on first use
         # (item name, servo IDs) -> how a transaction on them is grouped (``servos`` is fixed once made)
         self._plans: dict[tuple[str, tuple[int, ...]], tuple[_Group, ...]] = {}
+        self._present_blocks: dict[tuple[int, ...], tuple] = {}  # IDs -> ``_blocks_of``
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -468,27 +482,84 @@ class Bus(ABC):
         self._require_open()
         ids = self._check_ids(ids)
         wanted = ids if loads is None else self._check_ids(loads)
-        plan = self._plan(PRESENT_BLOCK, ids)
-        raw = self._read_plan(plan, ids, None)
+        read = self.read_present_arrays(ids)
         positions: dict[int, Reading] = {}
         out_loads: dict[int, Reading] = {}
         wanted_set = set(wanted)
-        servos = self.servos
-        for sid in ids:
-            r = raw[sid]
-            block = present_block(servos[sid])
-            want = sid in wanted_set
-            if r.ok:
-                position, load = block.split(r.value)  # type: ignore[arg-type]
-                # the same reply: the same ok, time, attempts and fault (``replace`` without its cost)
-                positions[sid] = Reading(position, True, r.time, None, r.attempts, r.fault)
-                if want:
-                    load_reading = Reading(load, True, r.time, None, r.attempts, r.fault)
+        for sid, p, load, ok, t, tries in zip(
+            read.ids,
+            read.positions.tolist(),
+            read.loads.tolist(),
+            read.ok.tolist(),
+            read.times.tolist(),
+            read.attempts.tolist(),
+            strict=True,
+        ):
+            fault = read.faults.get(sid)
+            if ok:
+                # the same reply: the same ok, time, attempts and fault
+                positions[sid] = Reading(p, True, t, None, tries, fault)
             else:
-                positions[sid] = load_reading = r
-            if want:
-                out_loads[sid] = load_reading if block.load is not None else self._no_load(sid)
+                positions[sid] = Reading(None, False, None, error=read.errors[sid], attempts=tries)
+            if sid not in wanted_set:
+                continue
+            if present_block(self.servos[sid]).load is None:
+                out_loads[sid] = self._no_load(sid)
+            elif ok:
+                out_loads[sid] = Reading(load, True, t, None, tries, fault)
+            else:
+                out_loads[sid] = positions[sid]
         return positions, {sid: out_loads[sid] for sid in wanted if sid in out_loads}
+
+    def read_present_arrays(self, ids: Iterable[int] | None = None) -> PresentRead:
+        """``read_present`` as arrays, in the order of ``ids`` (default: all): the same one read of
+        each servo's present block, the same retries and the same guarantees, without a ``Reading``
+        per servo and value. Where a servo's read failed its position and load are 0 and ``ok`` /
+        ``load_ok`` False: use the masks, never the value, of a failed read."""
+        self._require_open()
+        ids = self._check_ids(ids)
+        values, times, tries, faults, errors = self._read_plan_raw(self._plan(PRESENT_BLOCK, ids), ids)
+        n = len(ids)
+        ok = np.fromiter((sid in values for sid in ids), dtype=bool, count=n)
+        blocks = self._blocks_of(ids)
+        if blocks[0] is not None and not errors:  # one model's block, every servo fresh: at once
+            p, v = blocks[0].split_all([values[sid] for sid in ids])
+            positions = np.array(p, dtype=np.int64)
+            loads = np.zeros(n, dtype=np.int64) if v is None else np.array(v, dtype=np.int64)
+            load_ok = ok if v is not None else np.zeros(n, dtype=bool)
+        else:
+            positions, loads = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+            load_ok = np.zeros(n, dtype=bool)
+            for i, (sid, block) in enumerate(zip(ids, blocks[1], strict=True)):
+                if sid in values:
+                    position, load = block.split(values[sid])
+                    positions[i] = position
+                    if load is not None:
+                        loads[i], load_ok[i] = load, True
+        return PresentRead(
+            tuple(ids),
+            positions,
+            loads,
+            ok,
+            load_ok,
+            np.array([times.get(sid, np.nan) for sid in ids], dtype=float),
+            np.array([tries[sid] for sid in ids], dtype=np.int64),
+            faults,
+            errors,
+        )
+
+    def _blocks_of(self, ids: list[int]):
+        """(the one present block of ``ids``' models, or None when they differ; each servo's block),
+        kept per ID list like the plans."""
+        key = tuple(ids)
+        hit = self._present_blocks.get(key)
+        if hit is None:
+            each = tuple(present_block(self.servos[sid]) for sid in ids)
+            one = each[0] if each and all(b is each[0] for b in each) else None
+            if len(self._present_blocks) >= _MAX_PLANS:
+                self._present_blocks.clear()
+            hit = self._present_blocks[key] = (one, each)
+        return hit
 
     def read_health(
         self, ids: Iterable[int] | None = None
@@ -536,8 +607,34 @@ class Bus(ABC):
     ) -> dict[int, Reading]:
         """Read a plan with retries: {id: Reading}. ``regs``: decode each value with its servo's
         register (sign conventions); None: hand back the raw unsigned value."""
+        values, times, tries, faults, errors = self._read_plan_raw(plan, ids)
+        results: dict[int, Reading] = {}
+        for sid in ids:
+            value = values.get(sid)
+            if value is None:
+                results[sid] = Reading(None, False, None, error=errors[sid], attempts=tries[sid])
+                continue
+            reg = None if regs is None else regs[sid]
+            results[sid] = Reading(
+                value if reg is None or reg.sign_bit is None else decode_value(reg, value),
+                True,
+                times[sid],
+                None,
+                tries[sid],
+                faults.get(sid),
+            )
+        return results
+
+    def _read_plan_raw(
+        self, plan: tuple[_Group, ...], ids: list[int]
+    ) -> tuple[dict[int, int], dict[int, float], dict[int, int], dict[int, str], dict[int, str]]:
+        """Read a plan with retries, the raw form of ``_read_plan``: ({id: raw value} of the fresh,
+        {id: clock() of its answer}, {id: tries}, {id: fault names} where its status reported a
+        hardware fault with the answer, {id: why} of the servos that failed)."""
         with self._lock:
-            results: dict[int, Reading] = {}
+            values: dict[int, int] = {}
+            times: dict[int, float] = {}
+            faults_at: dict[int, str] = {}
             attempts = dict.fromkeys(ids, 0)
             pending = ids
             reasons: dict[int, str] = {}
@@ -553,34 +650,37 @@ class Bus(ABC):
                 failed = []
                 faults = self._faults
                 stats = self.stats
+                if not attempt and all(raw.get(sid) is not None for sid in pending):
+                    # every servo answered the first try (the usual read): the loop below, at once
+                    values = {sid: raw[sid] for sid in pending}
+                    times = dict.fromkeys(pending, now)
+                    attempts = dict.fromkeys(pending, 1)
+                    faults_at = {sid: ", ".join(f) for sid in pending if (f := faults.get(sid))}
+                    dict.update(stats.consecutive_failures, dict.fromkeys(pending, 0))
+                    pending = []
+                    break
                 for sid in pending:
-                    tries = attempts[sid] = attempts[sid] + 1
+                    attempts[sid] += 1
                     value = raw.get(sid)
                     if value is None:
                         stats.attempt_failures[sid] += 1
                         failed.append(sid)
                         continue
-                    reg = None if regs is None else regs[sid]
+                    values[sid] = value
+                    times[sid] = now
                     fault = faults.get(sid)
-                    results[sid] = Reading(
-                        value if reg is None or reg.sign_bit is None else decode_value(reg, value),
-                        True,
-                        now,
-                        None,
-                        tries,
-                        ", ".join(fault) if fault else None,
-                    )
+                    if fault:
+                        faults_at[sid] = ", ".join(fault)
                     stats.consecutive_failures[sid] = 0
                 pending = failed
             # replies to a failed try may still be on their way: the next transaction settles first
             self._unsettled = bool(pending) or any(n > 1 for n in attempts.values())
+            errors = {}
             for sid in pending:
                 self.stats.read_failures[sid] += 1
                 self.stats.consecutive_failures[sid] += 1
-                results[sid] = Reading(
-                    None, False, None, error=reasons.get(sid, "no reply"), attempts=attempts[sid]
-                )
-            return {sid: results[sid] for sid in ids}
+                errors[sid] = reasons.get(sid, "no reply")
+            return values, times, attempts, faults_at, errors
 
     def write_register(self, servo_id: int, name: str, value: int) -> None:
         """Write one control-table item on one servo, acknowledged, re-tried within the budget.
@@ -694,8 +794,15 @@ class Bus(ABC):
     def _absorb_statuses(self, *, detail_ok: bool = True) -> dict[int, StatusDecode]:
         """Decode the status bytes the last hook recorded; update faults; return them per servo."""
         seen, self._status_seen = self._status_seen, {}
-        decoded = {}
         last, servos, cache = self._last_status, self.servos, self._status_cache
+        if not any(seen.values()):  # every status clean (the usual read): the loop below, at once
+            zero = self._zero_decodes()
+            if zero is not None and seen.keys() <= zero.keys():
+                last.update(seen)
+                decoded = {sid: zero[sid] for sid in seen}
+                self._faults.update({sid: dec.faults for sid, dec in decoded.items()})
+                return decoded
+        decoded = {}
         for sid, byte in seen.items():
             previous = last.get(sid)
             last[sid] = byte
@@ -717,6 +824,19 @@ class Bus(ABC):
             self._faults[sid] = faults
             decoded[sid] = dec
         return decoded
+
+    def _zero_decodes(self) -> dict[int, StatusDecode] | None:
+        """{id: the decode of an error byte of 0} for every servo of the bus (from the status cache),
+        or None where one of them says "ask for the detail" (then each status goes the long way)."""
+        if self._zero is None:
+            zero = {}
+            for sid, model in self.servos.items():
+                dec = self._status_cache.get((model.name, 0))
+                if dec is None:
+                    dec = self._status_cache[(model.name, 0)] = self._decode_status(model, 0)
+                zero[sid] = dec
+            self._zero = zero if not any(d.detail for d in zero.values()) else {}
+        return self._zero or None
 
     def _hardware_detail(self, sid: int, model: ServoModel) -> tuple[str, ...]:
         reg = model.reg("hardware_error_status")
@@ -868,7 +988,10 @@ class Bus(ABC):
         """Encode and send {id: value} of item ``name``: one sync-write packet per register group."""
         with self._lock:
             for g in self._plan(name, values):
-                raw = {sid: encode_value(reg, values[sid]) for sid, reg in g.regs_by_id.items()}
+                if g.uniform:
+                    raw = dict(zip(g.ids, encode_all(g.reg, [values[sid] for sid in g.ids]), strict=True))
+                else:
+                    raw = {sid: encode_value(reg, values[sid]) for sid, reg in g.regs_by_id.items()}
                 self.stats.packets_sent += 1
                 self._call(self._sync_write, g.reg, raw)
 

@@ -37,7 +37,7 @@ import numpy as np
 
 from bridge.buses.base import Bus, StatusDecode
 from bridge.errors import BusError
-from bridge.servo_models import Register, ServoModel, decode_value, encode_value
+from bridge.servo_models import Register, ServoModel, decode_all, decode_value, encode_all, encode_value
 
 __all__ = ["HISTORY", "ManualClock", "MockBus", "MockServo", "MockWrite", "Obstacle"]
 
@@ -246,8 +246,12 @@ class MockBus(Bus):
             )
             self._lim_lo[i], self._lim_hi[i] = model.tick_range
             self.mock_servos[sid] = MockServo(self, i, model, regs)
-        self._layouts: dict[tuple[int, int, int], tuple] = {}  # (sid, address, size) -> block layout
-        self._signed: dict[tuple[int, int], dict[int, Register | None]] = {}  # (address, size) -> id -> item
+        # (sid, address, size) -> block layout; ("pack", address, size, ids, support) -> ``_packing``
+        self._layouts: dict[tuple, tuple | None] = {}
+        self._signed: dict[tuple[int, int], dict[int, Register | None]] = {}
+        self._rows: dict[
+            tuple[int, ...], np.ndarray
+        ] = {}  # IDs -> rows (``_rows_of``)  # (address, size) -> id -> item
         # a subclass that changes what a servo answers (tests do) always takes the per-servo path
         self._plain = (
             type(self)._answers is MockBus._answers and type(self)._status_byte is MockBus._status_byte
@@ -333,13 +337,19 @@ class MockBus(Bus):
         stops on it; once more than half a tick away, the side is where it is."""
         pos = self._pos
         reach = self._speed * h
-        proposed = np.where(self._torque, pos + np.clip(self._goal - pos, -reach, reach), pos)
+        # np.clip's arithmetic (max, then min), without its overhead
+        step = np.minimum(np.maximum(self._goal - pos, -reach), reach)
+        proposed = np.where(self._torque, pos + step, pos)
         if self.obstacle is None:
             moved = bool((proposed != pos).any())
             self._pos = proposed
             return moved
         b = self._blocks(proposed)
         has, had = ~np.isnan(b), ~np.isnan(self._block)
+        if not (has.any() or had.any()):  # no block now nor before: sides and blocks stay as they are
+            moved = bool((proposed != pos).any())
+            self._pos = proposed
+            return moved
         new = (has != had) | (has & had & (b != self._block))
         side = np.where(new, np.where(has, np.sign(pos - b), 0.0), self._side)
         self._block = np.where(new, b, self._block)
@@ -356,14 +366,17 @@ class MockBus(Bus):
     def _pressed(self) -> np.ndarray:
         """(n,) bool: held at its block with torque on, its goal on the far side."""
         b = self._block
+        if np.isnan(b).all():  # no servo has a block
+            return np.zeros(len(b), dtype=bool)
         with np.errstate(invalid="ignore"):
             at = ~np.isnan(b) & (np.abs(self._pos - b) <= 0.5)
             return self._torque & at & (self._side != 0) & ((self._goal - b) * self._side < 0)
 
     def _update_loads(self) -> None:
         self._loads_due = False
-        towards = np.sign(self._goal - self._pos).astype(np.int64)
-        moving = self._torque & (np.abs(self._goal - self._pos) > 0.5)
+        ahead = self._goal - self._pos
+        towards = np.sign(ahead).astype(np.int64)
+        moving = self._torque & (np.abs(ahead) > 0.5)
         self._load = np.where(
             self._pressed(), self.contact_load * towards, np.where(moving, self.free_load * towards, 0)
         )
@@ -473,20 +486,32 @@ class MockBus(Bus):
             if sid not in signed:
                 r = self.servos[sid].reg(self._name(sid, reg))
                 signed[sid] = r if r.sign_bit is not None else None
-        values = {sid: v if signed[sid] is None else decode_value(signed[sid], v) for sid, v in raw.items()}
+        first = signed[ids[0]]
+        if all(signed[sid] is first or signed[sid] == first for sid in ids):  # one convention: at once
+            got = list(raw.values())
+            values = dict(zip(ids, got if first is None else decode_all(first, got), strict=True))
+        else:
+            values = {
+                sid: v if signed[sid] is None else decode_value(signed[sid], v) for sid, v in raw.items()
+            }
         now = self._clock()
         if self.writes.limit != 0:
             self.writes.append(MockWrite(now, "sync", name, values))
         if name == "goal_position":  # every cycle of a drive: at once
-            idx = np.fromiter((self._index[sid] for sid in ids), dtype=np.intp, count=len(ids))
-            v = np.fromiter(values.values(), dtype=float, count=len(ids))
+            idx = self._rows_of(tuple(ids))
+            v = np.array(list(values.values()), dtype=float)
             hears = np.ones(len(ids), dtype=bool)
             if self._unwell:
                 hears = np.array([not self.mock_servos[sid].silent for sid in ids])
             ok = hears & (self._lim_lo[idx] <= v) & (v <= self._lim_hi[idx])
             self._goal[idx[ok]] = v[ok]
             self._loads_due = True
-            refused = {sid: values[sid] for sid, bad in zip(ids, hears & ~ok, strict=True) if bad}
+            if ok.all():
+                refused = {}
+            else:
+                refused = {
+                    sid: values[sid] for sid, bad in zip(ids, (hears & ~ok).tolist(), strict=True) if bad
+                }
         else:
             refused = {}
             for sid, value in values.items():
@@ -496,6 +521,15 @@ class MockBus(Bus):
                     refused[sid] = value
         if refused:
             self.refused.append(MockWrite(now, "sync", name, refused))
+
+    def _rows_of(self, ids: tuple[int, ...]) -> np.ndarray:
+        """The motion arrays' rows of ``ids`` (kept per ID list)."""
+        rows = self._rows.get(ids)
+        if rows is None:
+            if len(self._rows) >= 64:
+                self._rows.clear()
+            rows = self._rows[ids] = np.array([self._index[sid] for sid in ids], dtype=np.intp)
+        return rows
 
     def _layout(self, sid: int, reg: Register) -> tuple:
         """How servo ``sid`` fills the byte range ``reg`` (the present block): ``(position shift and
@@ -548,6 +582,25 @@ class MockBus(Bus):
         servos = self.servos
         if not self._unwell and self._plain:  # every servo answers, with a clean status
             status = self._status_seen
+            pack = self._packing(reg, ids, support)
+            if pack is not None:  # a present block of every servo: ``_raw``'s layout, at once
+                ticks, loads = now
+                each, one = pack
+                if one is not None:  # one layout (one model): each item encoded at once
+                    ps, preg, ls, lreg, rest, rows, sids = one
+                    pe = encode_all(preg, [ticks[i] for i in rows])
+                    if lreg is None:
+                        got = [rest | (p << ps) for p in pe]
+                    else:
+                        le = encode_all(lreg, [loads[i] for i in rows])
+                        got = [rest | (p << ps) | (v << ls) for p, v in zip(pe, le, strict=True)]
+                    status.update(dict.fromkeys(sids, 0))
+                    return dict(zip(sids, got, strict=True))
+                for sid, i, ps, preg, ls, lreg, rest in each:
+                    status[sid] = 0
+                    v = rest | (encode_value(preg, ticks[i]) << ps)
+                    out[sid] = v if lreg is None else v | (encode_value(lreg, loads[i]) << ls)
+                return out
             for sid in ids:
                 if support is None or getattr(servos[sid], support):
                     status[sid] = 0
@@ -559,6 +612,38 @@ class MockBus(Bus):
             answers = support is None or getattr(servos[sid], support)
             out[sid] = self._raw(sid, reg, now) if answers and self._answers(sid, is_read=True) else None
         return out
+
+    def _packing(self, reg: Register, ids: list[int], support: str | None) -> tuple | None:
+        """For a group read of ``reg`` from ``ids`` where it is every servo's present block (a byte
+        range holding its present position) and every servo answers (``support``): per servo
+        ``(id, index, position shift, register, load shift, register or None, the rest)`` of its
+        ``_layout``, and where every servo has the same layout ``(position shift, register, load
+        shift, register, the rest, the indices, the IDs)``, else None; or None. Kept with the
+        layouts (cleared when they are)."""
+        key = ("pack", reg.address, reg.size, tuple(ids), support)
+        if key in self._layouts:
+            return self._layouts[key]
+        pack: list[tuple] | None = []
+        for sid in ids:
+            if (reg.address, reg.size) in self._names[sid] or (
+                support is not None and not getattr(self.servos[sid], support)
+            ):
+                pack = None
+                break
+            pos, load, rest = self._layout(sid, reg)
+            if pos is None:
+                pack = None
+                break
+            ls, lreg = (0, None) if load is None else load
+            pack.append((sid, self._index[sid], pos[0], pos[1], ls, lreg, rest))  # type: ignore[union-attr]
+        if pack is None:
+            self._layouts[key] = None
+            return None
+        one = None
+        if pack and all(p[2:] == pack[0][2:] for p in pack):
+            one = (*pack[0][2:], [p[1] for p in pack], [p[0] for p in pack])
+        hit = self._layouts[key] = (tuple(pack), one)
+        return hit
 
     def _sync_read(self, reg: Register, ids: list[int]) -> dict[int, int | None]:
         return self._group_read(reg, ids, "sync_read")

@@ -30,12 +30,15 @@ Feetech, bit 10 direction on AX loads).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
 
-from bridge.servo_models import Register, ServoModel, decode_value
+import numpy as np
 
-__all__ = ["MAX_SPAN", "PresentBlock", "present_block"]
+from bridge.servo_models import Register, ServoModel, decode_all, decode_value
+
+__all__ = ["MAX_SPAN", "PresentBlock", "PresentRead", "present_block"]
 
 MAX_SPAN = 32  # bytes: a block longer than this is not read (no model needs more than 10)
 
@@ -83,6 +86,18 @@ class PresentBlock:
             0 if load is None else (1 << (8 * load.size)) - 1,
         )
 
+    def split_all(self, raws: list[int]) -> tuple[list[int], list[int] | None]:
+        """``split`` of several raw values at once: (positions, loads or None when the block carries
+        no load), the same arithmetic without a call per value."""
+        limit, ps, pm, ls, lm = self._cuts
+        if not all(0 <= r < limit for r in raws):
+            bad = next(r for r in raws if not 0 <= r < limit)
+            raise OverflowError(f"{bad} does not fit the {self.register.size}-byte present block")
+        positions = decode_all(self.position, [(r >> ps) & pm for r in raws])
+        if self.load is None:
+            return positions, None
+        return positions, decode_all(self.load, [(r >> ls) & lm for r in raws])
+
     def split(self, raw: int) -> tuple[int, int | None]:
         """The block's raw value -> (present position, present load or None), signed."""
         limit, ps, pm, ls, lm = self._cuts
@@ -90,6 +105,32 @@ class PresentBlock:
             raise OverflowError(f"{raw} does not fit the {self.register.size}-byte present block")
         load = None if self.load is None else decode_value(self.load, (raw >> ls) & lm)
         return decode_value(self.position, (raw >> ps) & pm), load
+
+
+@dataclass(frozen=True, eq=False)  # arrays inside: compare the fields, not the reads
+class PresentRead:
+    """One read of present blocks as arrays, in the order of ``ids`` (``Bus.read_present_arrays``).
+
+    positions: (n,) int64 ticks, signed; 0 where the read failed (never an old value).
+    loads: (n,) int64 raw load units, signed; 0 where ``load_ok`` is False.
+    ok: (n,) bool: the position came from this read (fresh).
+    load_ok: (n,) bool: the load did (``ok``, and the model's block carries a load).
+    times: (n,) float: ``clock()`` when each fresh answer arrived; NaN where the read failed.
+    attempts: (n,) int: the tries each servo took (or were spent before giving up).
+    faults: {id: fault names ("overload, overheating")} of the servos whose status reported a
+        hardware fault with their answer (a fresh value can carry a fault).
+    errors: {id: why} of the servos whose read failed.
+    """
+
+    ids: tuple[int, ...]
+    positions: np.ndarray
+    loads: np.ndarray
+    ok: np.ndarray
+    load_ok: np.ndarray
+    times: np.ndarray
+    attempts: np.ndarray
+    faults: Mapping[int, str]
+    errors: Mapping[int, str]
 
 
 # id(model) -> (model, its block). Keyed by the record, not its name: a hand file may define a model
