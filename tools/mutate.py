@@ -66,6 +66,7 @@ _BUS_TESTS = (
     "tests/bridge/test_bus_mutants.py",
     "tests/bridge/test_backend_mutants.py",
     "tests/bridge/test_sdkbus_mutants.py",
+    "tests/bridge/test_present_block.py",
 )
 # In-process tests only: the emulator-over-pty tests (tests/integration/) cost 15 s a mutant and the
 # subprocess ones cannot be selected per mutant; tests/bridge/test_drive_mutants.py covers their paths.
@@ -94,6 +95,9 @@ MODULES: dict[str, tuple[str, ...]] = {
     "bridge/buses/base.py": _BUS_TESTS,
     "bridge/buses/mock.py": (*_BUS_TESTS, "tests/bridge/test_drive.py"),
     "bridge/buses/sdkbus.py": _BUS_TESTS,
+    # the present and health blocks: where a reading lies in the bytes of one read, and its decoding
+    "bridge/buses/present.py": (*_BUS_TESTS, "tests/bridge/test_drive_mutants.py"),
+    "bridge/buses/health.py": (*_BUS_TESTS, "tests/bridge/test_drive_mutants.py"),
     "bridge/buses/dynamixel.py": _BUS_TESTS,
     "bridge/buses/feetech.py": _BUS_TESTS,
     "bridge/drive.py": _DRIVE_TESTS,

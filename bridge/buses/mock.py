@@ -90,6 +90,17 @@ class _History(list):
         return self if self.limit is None else self[-self.limit :]
 
 
+def _fault_hook(name: str) -> property:
+    """A MockServo property over attribute ``name`` whose setter tells the bus to recount its unwell
+    servos. At module level, not in the class body, so mutation testing can trampoline it."""
+
+    def put(self, value) -> None:
+        setattr(self, name, value)
+        self._bus._recount()
+
+    return property(lambda self: getattr(self, name), put)
+
+
 class MockServo:
     """One mock servo: a view of its entries in the bus's motion arrays (positions are float
     ticks), plus its own fault hooks and registers. Inspect it in tests."""
@@ -105,17 +116,9 @@ class MockServo:
         self.fail_reason = "no reply (timeout)"
 
     # the fault hooks: setting one tells the bus to take its careful path (see ``MockBus._unwell``)
-    def _hook(name: str):  # noqa: N805  (a property factory, run in the class body)
-        def put(self, value) -> None:
-            setattr(self, name, value)
-            self._bus._recount()
-
-        return property(lambda self: getattr(self, name), put)
-
-    faults = _hook("_faults")  # hardware faults reported in every status, by name
-    silent = _hook("_silent")  # answers nothing, hears no sync write
-    failing_reads = _hook("_failing")  # the next N read attempts fail (None = all of them)
-    del _hook
+    faults = _fault_hook("_faults")  # hardware faults reported in every status, by name
+    silent = _fault_hook("_silent")  # answers nothing, hears no sync write
+    failing_reads = _fault_hook("_failing")  # the next N read attempts fail (None = all of them)
 
     def _get(self, name: str):
         return getattr(self._bus, name)[self._i]

@@ -1115,11 +1115,11 @@ def test_the_result_names_the_contacts_the_hand_sensed():
 def test_a_new_hardware_fault_on_a_servo_already_warned_is_said_too():
     driver = _unit_driver(config=DriveConfig(on_fault="warn"))
     d11 = driver.hand.servo(11).describe()
-    assert driver._check_health({11: _reading(fault="overheating")}, {}, 1.0)
-    assert driver._check_health({11: _reading(fault="overload")}, {}, 1.1) == (
+    assert driver._check_health(_read_of(driver, {11: _reading(fault="overheating")}), 1.0)
+    assert driver._check_health(_read_of(driver, {11: _reading(fault="overload")}), 1.1) == (
         f"{d11}: hardware fault overload (continuing: on_fault=warn)"
     )
-    assert driver._check_health({11: _reading(fault="overload")}, {}, 1.2) == ""
+    assert driver._check_health(_read_of(driver, {11: _reading(fault="overload")}), 1.2) == ""
 
 
 def test_a_hold_servo_is_named_as_holding():
