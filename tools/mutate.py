@@ -67,6 +67,7 @@ _BUS_TESTS = (
     "tests/bridge/test_backend_mutants.py",
     "tests/bridge/test_sdkbus_mutants.py",
     "tests/bridge/test_present_block.py",
+    "tests/bridge/test_bus_read_mutants.py",
 )
 # In-process tests only: the emulator-over-pty tests (tests/integration/) cost 15 s a mutant and the
 # subprocess ones cannot be selected per mutant; tests/bridge/test_drive_mutants.py covers their paths.

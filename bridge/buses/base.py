@@ -136,14 +136,11 @@ class _Group:
     servo's register (what goes on the wire); ``regs`` each servo's own (for its sign encoding).
     ``fast``: the sync op is a FAST_SYNC_READ (every servo of ``sync`` has it)."""
 
-    __slots__ = ("fast", "ids", "reg", "regs", "regs_by_id", "single", "sync", "uniform")
+    __slots__ = ("fast", "ids", "reg", "regs_by_id", "single", "sync", "uniform")
 
-    def __init__(
-        self, reg: Register, ids: tuple[int, ...], regs: tuple[Register, ...], sync, single, fast=False
-    ):
+    def __init__(self, reg: Register, ids: tuple[int, ...], regs: tuple[Register, ...], sync, single, fast):
         self.reg = reg
         self.ids = ids
-        self.regs = regs
         self.sync: list[int] = sync  # read with one sync read
         self.single: list[int] = single  # read one by one (protocol or model has no sync read)
         self.fast: bool = fast
@@ -928,17 +925,28 @@ class Bus(ABC):
             "notes": list(self._read_notes),
         }
 
-    def _probe_fallback(self, g: _Group) -> None:
-        """The probe's group read got no answer from any servo: step down one scheme (fast -> sync ->
-        single) for the rest of the bus's life."""
-        ids = ", ".join(map(str, g.sync))
-        if g.fast:
-            self._no_fast = True
+    def _probe_down(
+        self, reg: Register, sync: list[int], fast: bool, got: dict[int, int | None]
+    ) -> tuple[dict[int, int | None], list[int]]:
+        """The ``auto`` probe, after a bus's first group read (``got``, of ``sync``; a FAST_SYNC_READ
+        when ``fast``): while no servo answered it, this firmware does not answer that group read,
+        so step down one scheme (fast -> sync -> single) for the rest of the bus's life and try the
+        next. Returns (what the last group read got, the servos left to read one by one). What the
+        unanswered read left behind (statuses, failures) is dropped with it."""
+        while all(got.get(s) is None for s in sync):
+            self._status_seen.clear()
+            self._failure_seen.clear()
+            self._plans.clear()
+            ids = ", ".join(map(str, sync))
+            if not fast:
+                self._no_sync = True
+                self._read_notes.append(f"no servo ({ids}) answered SYNC_READ (0x82): one READ per servo")
+                return {}, sync
+            self._no_fast, fast = True, False
             self._read_notes.append(f"no servo ({ids}) answered FAST_SYNC_READ (0x8A): plain SYNC_READ")
-        else:
-            self._no_sync = True
-            self._read_notes.append(f"no servo ({ids}) answered SYNC_READ (0x82): one READ per servo")
-        self._plans.clear()
+            self.stats.packets_sent += 1
+            got = self._call(self._sync_read, reg, sync)
+        return got, []
 
     def _read_once(
         self, plan: tuple[_Group, ...], ids: list[int], reasons: dict[int, str]
@@ -955,19 +963,10 @@ class Bus(ABC):
             if sync:
                 self.stats.packets_sent += 1
                 got = self._call(self._fast_sync_read if g.fast else self._sync_read, g.reg, sync)
-                while self._probe and all(got.get(s) is None for s in sync):
-                    # the probe: this firmware does not answer this group read; the next scheme now
-                    self._probe_fallback(g)
-                    self._status_seen.clear()
-                    self._failure_seen.clear()
-                    if g.fast and all(self._sync_ok(s) for s in sync):
-                        g = _Group(g.reg, g.ids, g.regs, sync, [], False)
-                        self.stats.packets_sent += 1
-                        got = self._call(self._sync_read, g.reg, sync)
-                        continue
-                    single, got = sync + single, {}
-                    break
-                self._probe = False
+                if self._probe:
+                    self._probe = False
+                    got, unanswered = self._probe_down(g.reg, sync, g.fast, got)
+                    single = unanswered + single
                 out.update(got)
             for sid in single:
                 self.stats.packets_sent += 1
@@ -1003,7 +1002,6 @@ class Bus(ABC):
             for sid, value in values.items():
                 reg = self.servos[sid].reg(name)
                 raw = encode_value(reg, value)
-                why = "no reply"
                 for attempt in range(self.retries + 1):
                     if attempt:
                         self._retry_pause()
