@@ -162,6 +162,30 @@ def test_the_array_read_carries_values_times_tries_and_masks_of_each_servo():
     assert clean.loads.tolist() == [bus.mock_servos[1].load, bus.mock_servos[2].load]
 
 
+def _dtypes(read):
+    return [a.dtype for a in (read.positions, read.loads, read.ok, read.load_ok, read.times, read.attempts)]
+
+
+def test_the_array_read_has_the_same_dtypes_on_every_path():
+    """int64 ticks and tries, bool masks, float times (NaN where none), also where a servo failed
+    or the block has no load, and with a clock that counts in whole numbers."""
+    want = [np.int64, np.int64, np.bool_, np.bool_, np.float64, np.int64]
+    bus = MockBus("mock", 1_000_000, {1: XL, 2: XL}, clock=lambda: 3, retries=0).open()
+    assert _dtypes(bus.read_present_arrays()) == want
+    bus.fail_reads(2, None)
+    assert _dtypes(bus.read_present_arrays()) == want
+    plain = dataclasses.replace(get_model(XL), name="no-load", load_register=None)
+    assert _dtypes(_mock({1: plain}).read_present_arrays()) == want
+
+
+def test_read_present_hands_back_both_kinds_in_the_order_asked():
+    bus = _mock({1: XL, 2: XL, 3: XL})
+    positions, loads = bus.read_present([3, 1])
+    assert list(positions) == list(loads) == [3, 1]
+    positions, loads = bus.read_present([3, 1], loads=[1])
+    assert list(positions) == [3, 1] and list(loads) == [1]
+
+
 def test_a_block_without_a_load_has_no_fresh_load_in_either_path():
     plain = dataclasses.replace(get_model(XL), name="no-load", load_register=None)
     bus = _mock({1: plain, 2: plain}, retries=0)
