@@ -74,6 +74,7 @@ _BUS_TESTS = (
 _DRIVE_TESTS = (
     "tests/bridge/test_drive.py",
     "tests/bridge/test_drive_mutants.py",
+    "tests/bridge/test_drive_read_mutants.py",
     "tests/bridge/test_safety_mutants.py",
 )
 

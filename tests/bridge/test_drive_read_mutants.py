@@ -1,0 +1,135 @@
+"""The drive loop's one read per cycle (``Driver._read``) and what it logs of it, pinned down where
+mutation testing (tools/mutate.py) found them loose after the loop moved to arrays: a hand on two
+buses put together in the joint map's order; a bus's times and tries handed on; a load asked for
+but not read logged empty, never as a value; the stop row through the real log writer."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_drive import Hooked  # wraps a source, calls hook(k) before cycle k
+from test_drive_mutants import DT, _targets
+
+from bridge.buses.mock import ManualClock
+from bridge.drive import DriveConfig, DriveFaultError, Driver, bus_for
+from bridge.drivelog import DriveLogWriter
+from bridge.handfile import load_hand
+from bridge.sources import ReplaySource
+from sim.infra.csvlog import read_csv_log
+from sim.names import JOINTS
+
+HANDS = Path(__file__).resolve().parents[2] / "config" / "hands"
+
+
+def _two_bus_hand(tmp_path):
+    """mock25 with servos 13-25 on a second bus, ``aux``."""
+    lines, sid = [], None
+    for line in (HANDS / "mock25.yaml").read_text().splitlines():
+        if m := re.match(r"\s*- id: (\d+)", line):
+            sid = int(m.group(1))
+        if line.strip() == "bus: main" and sid is not None and sid >= 13:
+            line = line.replace("main", "aux")
+        lines.append(line)
+        if line.startswith("  main: {protocol: mock"):
+            lines.append("  aux: {protocol: mock, port: mock-aux, baud: 1000000}")
+    path = tmp_path / "two_buses.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    return load_hand(path).with_mock_buses()
+
+
+def _driver(hand, config=None, log=None, source=None):
+    clock = ManualClock(1.5)
+    buses = {n: bus_for(hand, n, clock=clock) for n in hand.buses}
+    source = source or ReplaySource(_targets(), DT)
+    driver = Driver(hand, buses, source, config=config, log=log, clock=clock, sleep=clock.advance)
+    return driver, buses
+
+
+def test_a_hand_on_two_buses_is_read_as_each_bus_reads_in_the_joint_maps_order(tmp_path):
+    hand = _two_bus_hand(tmp_path)
+    assert set(hand.buses) == {"main", "aux"}
+    driver, buses = _driver(hand)
+    assert not driver._one_read
+    for bus in buses.values():
+        bus.open()
+    buses["aux"].fail_reads(20, None)
+    buses["main"].set_fault(3, "overload")
+    buses["main"].fail_reads(4, 1)  # answers its second try
+    read = driver._read()
+    ids = driver.jointmap.ids
+    servo = {sid: bus.mock_servos[sid] for bus in buses.values() for sid in bus.servos}
+    assert read.ids == ids and len(ids) == 25
+    assert read.positions.tolist() == [0 if sid == 20 else servo[sid].ticks for sid in ids]
+    assert read.loads.tolist() == [0 if sid == 20 else servo[sid].load for sid in ids]
+    assert read.ok.tolist() == read.load_ok.tolist() == [sid != 20 for sid in ids]
+    assert [t if t == t else None for t in read.times.tolist()] == [None if sid == 20 else 1.5 for sid in ids]
+    assert read.attempts.tolist() == [{20: 3, 4: 2}.get(sid, 1) for sid in ids]
+    assert read.faults == {3: "overload"} and read.errors == {20: "no reply (timeout)"}
+    assert [
+        a.dtype for a in (read.positions, read.loads, read.ok, read.load_ok, read.times, read.attempts)
+    ] == [np.int64, np.int64, np.bool_, np.bool_, np.float64, np.int64]
+
+
+def test_a_one_bus_read_hands_on_the_buss_times_and_tries():
+    driver, buses = _driver(load_hand("mock25").with_mock_buses())
+    assert driver._one_read
+    (bus,) = buses.values()
+    bus.open()
+    bus.fail_reads(5, 1)
+    read = driver._read()
+    i = driver.jointmap.index[5]
+    assert read.times.tolist() == [1.5] * 25
+    assert read.attempts[i] == 2 and read.attempts.sum() == 26
+
+
+class _Rows:
+    def __init__(self):
+        self.records = []
+
+    def write(self, rec):
+        self.records.append(rec)
+
+
+def test_a_load_asked_for_but_not_read_is_logged_empty_never_as_a_value():
+    hand = load_hand("mock25").with_mock_buses()
+    hand = replace(
+        hand, servos=tuple(replace(s, load_threshold=300 if s.id == 5 else None) for s in hand.servos)
+    )
+    log = _Rows()
+    driver, buses = _driver(hand, config=DriveConfig(read_loads="contact"), log=log)
+    (bus,) = buses.values()
+    bus.open()
+    q = np.zeros(len(JOINTS))
+    read = driver._read("close")
+    driver._log(0.0, "close", q, read, 1.0, 0.0, "")
+    assert log.records[-1].loads == {5: bus.mock_servos[5].load}
+    bus.fail_reads(5, None)
+    read = driver._read("close")
+    driver._log(0.0, "close", q, read, 1.0, 0.0, "")
+    assert log.records[-1].loads == {5: None}
+    driver._log(0.0, "hold", q, driver._read("hold"), 1.0, 0.0, "")
+    assert log.records[-1].loads == {}  # not asked for outside the close
+
+
+def test_a_run_stopped_by_a_fault_ends_its_log_with_the_stop_row(tmp_path):
+    hand = load_hand("mock25").with_mock_buses()
+
+    def hook(k):
+        if k == 5:
+            buses["main"].set_fault(7, "overheating")
+
+    log = DriveLogWriter(tmp_path / "drive.csv", hand.ids, {"test": True})
+    driver, buses = _driver(hand, log=log, source=Hooked(ReplaySource(_targets(30), DT), hook))
+    with pytest.raises(DriveFaultError, match="overheating"):
+        driver.run()
+    log.close()
+    rows = read_csv_log(tmp_path / "drive.csv")
+    last = dict(zip(rows.columns, rows.rows[-1], strict=True))
+    assert last["phase"] == "stop" and last["event"].endswith("reports a hardware fault: overheating; torque off")
+    assert all(last[f"load.{sid}"] == "" and last[f"pos.{sid}"] == "" for sid in hand.ids)
+    q_cells = [v for k, v in last.items() if k.startswith("q.")]
+    assert len(q_cells) == len(JOINTS) and set(q_cells) == {"nan"}  # no pose at a stop
