@@ -71,3 +71,44 @@ def test_a_servo_without_a_voltage_does_not_end_the_check_of_the_others():
 def test_a_voltage_exactly_at_either_limit_is_inside_the_window():
     limits = HealthLimits(10, 60.0, 6.0, 8.4)
     assert problems(limits, {1: _t(30), 2: _t(30)}, {1: 6.0, 2: 8.4}) == []
+
+
+# -- the exact lines, and the edges (tools/mutate.py) ---------------------------------------------
+
+
+def _health(section: str):
+    return parse_hand(BASE + f"health: {section}\n", "hand.yaml").health
+
+
+def test_each_value_is_read_alone_and_the_rest_keep_their_defaults():
+    assert _health("{}") == HealthLimits()
+    assert _health("{every: 1}") == HealthLimits(every=1)
+    assert _health("{every: 100000}") == HealthLimits(every=100000)
+    assert _health("{max_temperature: 0.5}") == HealthLimits(max_temperature=0.5)
+    assert _health("{min_voltage: 6}") == HealthLimits(min_voltage=6.0)
+    assert _health("{max_voltage: 8.4}") == HealthLimits(max_voltage=8.4)
+    assert _health("{min_voltage: 6.99, max_voltage: 7}") == HealthLimits(min_voltage=6.99, max_voltage=7.0)
+    assert type(_health("{max_temperature: 65}").max_temperature) is float
+
+
+def test_every_bad_health_value_is_one_exact_line():
+    text = BASE + (
+        "health: {every: 100001, max_temperature: 0, min_voltage: x, max_voltage: .inf, volts: 5}\n"
+    )
+    assert hand_problems(text) == [
+        "hand.yaml:24: health.volts: unknown key; expected one of: every, max_temperature, min_voltage, "
+        "max_voltage",
+        "hand.yaml:24: health.every: must be 1..100000 cycles, got 100001",
+        "hand.yaml:24: health.max_temperature: must be > 0, got 0",
+        "hand.yaml:24: health.min_voltage: must be a number, got 'x'",
+        "hand.yaml:24: health.max_voltage: must be finite, got inf",
+    ]
+    assert hand_problems(BASE + "health: {every: -1, min_voltage: 7.5, max_voltage: 7.5}\n") == [
+        "hand.yaml:24: health.every: must be 1..100000 cycles, got -1",
+        "hand.yaml:24: health.max_voltage: must be > health.min_voltage 7.5, got 7.5",
+    ]
+    assert hand_problems(BASE + "health: {every: '5', min_voltage: -1, max_voltage: 6}\n") == [
+        "hand.yaml:24: health.every: must be an integer, got '5'",
+        "hand.yaml:24: health.min_voltage: must be > 0, got -1",
+    ]
+    assert hand_problems(BASE + "health: 5\n") == ["hand.yaml:24: health: must be a mapping, got int"]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 from test_handfile import BASE, expect, line_of
 
+from bridge.errors import HandFileError
 from bridge.handfile import parse_hand
 from bridge.servo_models import MODELS, get_model
 
@@ -113,3 +114,11 @@ def test_bus_sync_read_setting(value, mode):
 def test_a_wrong_sync_read_setting_is_refused():
     text = BASE.replace("baud: 1000000}", "baud: 1000000, sync_read: sometimes}", 1)
     expect(text, 3, "buses.main.sync_read", "'sometimes' is not one of auto, on, off")
+
+
+def test_a_models_section_that_is_not_a_mapping_is_refused_at_its_line():
+    text = "models: [acme-x1]\n" + BASE
+    expect(text, 1, "models", "must be a mapping, got list")
+    with pytest.raises(HandFileError) as info:
+        parse_hand(text, "hand.yaml")
+    assert str(info.value) == "hand.yaml:1: models: must be a mapping, got list"

@@ -11,7 +11,7 @@ import pytest
 from test_handfile import BASE
 
 from bridge.errors import HandFileError
-from bridge.handfile import load_hand, parse_hand
+from bridge.handfile import Calibration, load_hand, parse_hand
 from bridge.servo_models import MODELS
 
 BUSES = """\
@@ -541,4 +541,199 @@ def test_a_file_that_is_not_a_mapping_says_what_it_should_be():
     assert problems("- 1\n- 2\n") == [
         "hand.yaml: a hand file is a mapping with keys name, speed_limit, models, "
         "setup, buses, joints, unmapped, servos, health"
+    ]
+
+
+# -- setup: (top level and per servo) -------------------------------------------------------------
+
+SETUP_REGS = (
+    "operating_mode, current_limit, max_torque_limit, torque_limit, goal_current, position_p_gain, "
+    "position_i_gain, position_d_gain, p_coefficient, i_coefficient, d_coefficient, return_delay_time"
+)
+
+
+def _setup(top: str | None = None, own: str | None = None, base: str = BASE) -> str:
+    """BASE with a top-level ``setup: top`` (last line, 24 or 25) and servo 1's own ``setup: own``
+    (line 18, after its load_threshold; servo 2 then starts at line 19)."""
+    text = base
+    if own is not None:
+        text = text.replace("    load_threshold: 300\n", f"    load_threshold: 300\n    setup: {own}\n")
+    if top is not None:
+        text += f"setup: {top}\n"
+    return text
+
+
+def test_a_servos_setup_is_the_files_with_its_own_over_it():
+    hand = parse_hand(
+        _setup("{operating_mode: 5, position_p_gain: 600}", "{position_p_gain: 450, return_delay_time: 0}"),
+        "hand.yaml",
+    )
+    assert list(hand.servo(1).setup.items()) == [
+        ("operating_mode", 5),
+        ("position_p_gain", 450),
+        ("return_delay_time", 0),
+    ]
+    assert list(hand.servo(2).setup.items()) == [("operating_mode", 5), ("position_p_gain", 600)]
+    assert dict(parse_hand(BASE, "hand.yaml").servo(1).setup) == {}
+    assert dict(parse_hand(_setup(own="{position_d_gain: 16383}"), "hand.yaml").servo(1).setup) == {
+        "position_d_gain": 16383
+    }
+    assert dict(parse_hand(_setup(own="{position_d_gain: 0}"), "hand.yaml").servo(1).setup) == {
+        "position_d_gain": 0
+    }
+
+
+def test_setup_sections_that_are_not_register_maps():
+    assert problems(_setup("[operating_mode]")) == ["hand.yaml:24: setup: must be a mapping, got list"]
+    assert problems(_setup(own="5")) == ["hand.yaml:18: servos.0.setup: must be a mapping, got int"]
+    assert problems(_setup("{speed: 3}")) == [
+        f"hand.yaml:24: setup.speed: not a setup register; setup takes: {SETUP_REGS}"
+    ]
+    assert problems(_setup(own="{speed: 3, operating_mode: fast}")) == [
+        f"hand.yaml:18: servos.0.setup.speed: not a setup register; setup takes: {SETUP_REGS}",
+        "hand.yaml:18: servos.0.setup.operating_mode: must be an integer, got 'fast'",
+    ]
+    assert problems(_setup("{operating_mode: 1.0, return_delay_time: true}")) == [
+        "hand.yaml:24: setup.operating_mode: must be an integer, got 1.0",
+        "hand.yaml:24: setup.return_delay_time: must be an integer, got True",
+    ]
+
+
+def test_setup_values_the_model_does_not_take_name_the_servo_register_and_value():
+    assert problems(_setup("{p_coefficient: 16}")) == [
+        "hand.yaml:24: setup.p_coefficient: servo 1 (index_flex: index_proximal_x): xl330-m288 has no "
+        "register p_coefficient (cannot set it to 16)",
+        "hand.yaml:24: setup.p_coefficient: servo 2 (index_proximal_y): xl330-m288 has no register "
+        "p_coefficient (cannot set it to 16)",
+    ]
+    assert problems(_setup(own="{operating_mode: 256, position_p_gain: 16384, return_delay_time: 255}")) == [
+        "hand.yaml:18: servos.0.setup.operating_mode: servo 1 (index_flex: index_proximal_x): "
+        "operating_mode = 256 does not fit the xl330-m288's register: 256 does not fit an unsigned 8-bit "
+        "register (0..255)",
+        "hand.yaml:18: servos.0.setup.position_p_gain: servo 1 (index_flex: index_proximal_x): "
+        "position_p_gain = 16384 is not a value the xl330-m288 takes (0..16383)",
+        "hand.yaml:18: servos.0.setup.return_delay_time: servo 1 (index_flex: index_proximal_x): "
+        "return_delay_time = 255 is not a value the xl330-m288 takes (0..254)",
+    ]
+    # a value outside the table is refused, and the next register is still checked
+    assert problems(_setup(own="{operating_mode: 2, position_i_gain: -1}")) == [
+        "hand.yaml:18: servos.0.setup.operating_mode: servo 1 (index_flex: index_proximal_x): "
+        "operating_mode = 2 is not a value the xl330-m288 takes (0, 1, 3, 4, 5, 16)",
+        "hand.yaml:18: servos.0.setup.position_i_gain: servo 1 (index_flex: index_proximal_x): "
+        "position_i_gain = -1 does not fit the xl330-m288's register: -1 does not fit an unsigned 16-bit "
+        "register (0..65535)",
+    ]
+
+
+def test_a_setup_problem_names_a_servo_by_id_and_joints_whatever_its_name():
+    blank = _setup(own="{operating_mode: 2}").replace("name: index_flex", "name: ' '")
+    assert problems(blank)[1] == (
+        "hand.yaml:18: servos.0.setup.operating_mode: servo 1 (index_proximal_x): operating_mode = 2 is "
+        "not a value the xl330-m288 takes (0, 1, 3, 4, 5, 16)"
+    )
+    nameless = _setup(own="{operating_mode: 2}").replace("    name: index_flex\n", "")
+    assert problems(nameless) == [
+        "hand.yaml:17: servos.0.setup.operating_mode: servo 1 (index_proximal_x): operating_mode = 2 is "
+        "not a value the xl330-m288 takes (0, 1, 3, 4, 5, 16)"
+    ]
+    coupled = _setup(own="{operating_mode: 2}").replace(
+        "{index_proximal_x: 1.0}", "{index_proximal_x: 1.0, index_proximal_y: 1.0}"
+    )
+    assert (
+        "servo 1 (index_flex: index_proximal_x+index_proximal_y): operating_mode = 2" in problems(coupled)[0]
+    )
+    hold = _setup(own="{operating_mode: 2}").replace("joints: {index_proximal_x: 1.0}", "hold: 0.2")
+    assert problems(hold)[0].startswith(
+        "hand.yaml:18: servos.0.setup.operating_mode: servo 1 (index_flex: hold): operating_mode = 2 is "
+    )
+
+
+def test_a_servo_of_an_unknown_model_has_its_setup_map_checked_only():
+    text = _setup("{operating_mode: 2}", "{speed: 1}").replace("model: xl330-m288", "model: nope", 1)
+    assert problems(text) == [
+        "hand.yaml:12: servos.0.model: unknown servo model 'nope'; known: " + ", ".join(MODELS),
+        f"hand.yaml:18: servos.0.setup.speed: not a setup register; setup takes: {SETUP_REGS}",
+        "hand.yaml:25: setup.operating_mode: servo 2 (index_proximal_y): operating_mode = 2 is not a value "
+        "the xl330-m288 takes (0, 1, 3, 4, 5, 16)",
+    ]
+
+
+# -- uncalibrated servos, extra servos, and the cross checks ----------------------------------------
+
+
+def test_an_uncalibrated_servo_has_its_models_nominal_calibration():
+    hand = parse_hand(BASE.replace(f"    {CAL1}\n", ""), "hand.yaml")
+    assert hand.servo(1).calibration == Calibration(2048, 1, 0, 4095, nominal=True)
+    assert hand.servo(2).calibration == Calibration(2048, -1, 1700, 2400, nominal=False)
+    sts = BASE.replace(f"    {CAL1}\n", "").replace(
+        "model: xl330-m288\n    bus: main", "model: sts3215\n    bus: feet", 1
+    )
+    assert parse_hand(sts, "hand.yaml").servo(1).calibration == Calibration(
+        MODELS["sts3215"].center_tick, 1, *MODELS["sts3215"].tick_range, nominal=True
+    )
+
+
+def test_an_uncalibrated_servo_of_an_unknown_model_is_one_problem():
+    text = BASE.replace(f"    {CAL1}\n", "").replace("model: xl330-m288", "model: nope", 1)
+    assert problems(text) == [
+        "hand.yaml:12: servos.0.model: unknown servo model 'nope'; known: " + ", ".join(MODELS)
+    ]
+
+
+def test_a_model_name_is_read_in_any_case():
+    hand = parse_hand(BASE.replace("model: xl330-m288", "model: XL330-M288", 1), "hand.yaml")
+    assert hand.servo(1).model is MODELS["xl330-m288"]
+
+
+def test_a_servo_with_two_rows_is_named_at_the_second_and_its_joints_row_is_still_checked():
+    text = BASE.replace(
+        "    joints: {index_proximal_y: 1.0}\n",
+        "    joints: {index_proximal_y: 1.0, nope: 1}\n    follow: {index_proximal_x: 0.5}\n",
+    )
+    assert problems(text) == [
+        "hand.yaml:21: servos.1.joints.nope: unknown joint 'nope'",
+        "hand.yaml:22: servos.1.follow: a servo has one of joints, follow, hold; this one has joints too",
+    ]
+    text = BASE.replace(
+        "    joints: {index_proximal_y: 1.0}\n", "    hold: 0.1\n    follow: {index_proximal_x: 0.5}\n"
+    )
+    assert problems(text) == [
+        "hand.yaml:21: servos.1.hold: a servo has one of joints, follow, hold; this one has follow too"
+    ]
+
+
+HOLD3 = "  - id: 3\n    model: xl330-m288\n    bus: main\n    hold: {}\n"
+
+
+def test_a_hold_of_exactly_pi_either_way_is_accepted_and_beyond_it_refused():
+    for value in (3.141592653589793, -3.141592653589793):
+        hand = parse_hand(BASE + HOLD3.format(value), "hand.yaml")
+        s = hand.servo(3)
+        assert (s.role, s.hold, s.offset, dict(s.joints)) == ("hold", value, 0.0, {})
+    assert (hand.servo(1).role, hand.servo(1).hold) == ("joints", 0.0)
+    assert problems(BASE + HOLD3.format(-3.2)) == [
+        "hand.yaml:27: servos.2.hold: -3.2 rad of servo angle is outside [-π, π]"
+    ]
+    assert problems(BASE + HOLD3.format(3.15)) == [
+        "hand.yaml:27: servos.2.hold: 3.15 rad of servo angle is outside [-π, π]"
+    ]
+
+
+def test_an_extra_servo_before_the_driving_ones_leaves_their_joints_mapped():
+    text = BASE.replace("servos:\n", "servos:\n  - {id: 3, model: xl330-m288, bus: main, hold: 0.2}\n", 1)
+    hand = parse_hand(text, "hand.yaml")
+    assert hand.ids == (3, 1, 2)
+    assert hand.mapped_joints == ("index_proximal_x", "index_proximal_y")
+    follow = BASE.replace(
+        "servos:\n", "servos:\n  - {id: 3, model: xl330-m288, bus: main, follow: {index_proximal_y: -1}}\n", 1
+    )
+    assert dict(parse_hand(follow, "hand.yaml").servo(3).joints) == {"index_proximal_y": -1.0}
+
+
+def test_a_follower_of_a_joint_no_servo_drives_is_told_what_to_do_instead():
+    text = BASE + "  - id: 3\n    model: xl330-m288\n    bus: main\n    follow: {index_distal_x: 0.5}\n"
+    assert problems(text) == [
+        "hand.yaml:27: servos.2.follow.index_distal_x: servo 3 (follows index_distal_x): follows "
+        "index_distal_x, which no servo drives (a follower copies a joint that a servo's joints: row "
+        "drives; give this servo joints: instead)"
     ]
