@@ -606,6 +606,13 @@ def test_setup_values_the_model_does_not_take_name_the_servo_register_and_value(
         "hand.yaml:24: setup.p_coefficient: servo 2 (index_proximal_y): xl330-m288 has no register "
         "p_coefficient (cannot set it to 16)",
     ]
+    # a register the model lacks is refused, and the next register is still checked
+    assert problems(_setup("{p_coefficient: 16, operating_mode: 2}"))[:2] == [
+        "hand.yaml:24: setup.p_coefficient: servo 1 (index_flex: index_proximal_x): xl330-m288 has no "
+        "register p_coefficient (cannot set it to 16)",
+        "hand.yaml:24: setup.operating_mode: servo 1 (index_flex: index_proximal_x): operating_mode = 2 is "
+        "not a value the xl330-m288 takes (0, 1, 3, 4, 5, 16)",
+    ]
     assert problems(_setup(own="{operating_mode: 256, position_p_gain: 16384, return_delay_time: 255}")) == [
         "hand.yaml:18: servos.0.setup.operating_mode: servo 1 (index_flex: index_proximal_x): "
         "operating_mode = 256 does not fit the xl330-m288's register: 256 does not fit an unsigned 8-bit "
