@@ -812,7 +812,11 @@ class _Validator:
             return {}
         joint_text = "+".join(joints) if role != "hold" else "hold"
         named = f"{label}: " if isinstance(label, str) and label.strip() else ""
-        who = f"servo {sid} ({named}{joint_text})"
+        who = (
+            f"servo {sid} ({named}{joint_text})"
+            if sid is not None
+            else f"the servo at {key} ({named}{joint_text})"
+        )
         out: dict[str, int] = {}
         for name, (value, vkey) in merged.items():
             if not model.has(name):

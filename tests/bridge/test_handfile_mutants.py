@@ -744,3 +744,11 @@ def test_a_follower_of_a_joint_no_servo_drives_is_told_what_to_do_instead():
         "index_distal_x, which no servo drives (a follower copies a joint that a servo's joints: row "
         "drives; give this servo joints: instead)"
     ]
+
+
+def test_a_setup_problem_of_a_servo_without_an_id_names_it_by_its_place():
+    text = _setup(own="{operating_mode: 2}").replace("  - id: 1\n    model", "  - model", 1)
+    assert (
+        "servos.0.setup.operating_mode: the servo at servos.0 (index_flex: index_proximal_x): "
+        "operating_mode = 2 is not a value the xl330-m288 takes (0, 1, 3, 4, 5, 16)"
+    ) in "\n".join(problems(text))
