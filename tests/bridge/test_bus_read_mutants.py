@@ -13,7 +13,7 @@ from types import MappingProxyType
 import numpy as np
 import pytest
 
-from bridge.buses.base import HEALTH_BLOCK, Reading, StatusDecode
+from bridge.buses.base import HEALTH_BLOCK, Bus, Reading, StatusDecode
 from bridge.buses.mock import ManualClock, MockBus
 from bridge.errors import BusError, BusTimeoutError, PortError
 from bridge.servo_models import get_model
@@ -362,7 +362,12 @@ def test_a_clean_status_is_never_decoded_as_an_earlier_faulty_byte():
     bus.set_fault(1)
     bus.read_positions()
     assert bus.faults() == {}
-    bus.set_fault(2, "input voltage")  # and the byte 1 after clean ones is still that fault
+
+
+def test_a_faulty_byte_after_clean_ones_is_still_that_fault():
+    bus = _mock({1: AX, 2: AX})
+    bus.read_positions()  # clean statuses first: the decode of 0 made and kept
+    bus.set_fault(2, "input voltage")
     bus.read_positions()
     assert bus.faults() == {2: ("input voltage",)}
 
@@ -439,3 +444,69 @@ def test_is_open_is_false_before_open_and_after_close():
 def test_an_unknown_sync_read_setting_is_refused_with_the_choices():
     with pytest.raises(BusError, match=r"^sync_read must be one of auto, on, off, got 'sometimes'$"):
         MockBus("mock", 1_000_000, {1: XL}, sync_read="sometimes")
+
+
+class _Pinging(MockBus):
+    """A mock whose backend PINGs the broadcast ID: servos 3 and 1 answer, in that order, and the
+    replies leave a status behind (as a backend's parse of them may)."""
+
+    has_broadcast_ping = True
+
+    def _broadcast_ping(self):
+        self._record_status(3, 0x04)
+        return {3: 1200, 1: 1190}
+
+
+def test_a_broadcast_ping_is_one_packet_whose_answers_come_in_id_order_and_leave_no_status():
+    bus = _mock({1: AX}, _Pinging)
+    found = bus.broadcast_ping()
+    assert list(found.items()) == [(1, 1190), (3, 1200)]
+    assert bus.stats.packets_sent == 1
+    bus.read_positions()
+    assert bus.faults() == {} and 3 not in bus.last_status()
+
+
+def test_a_bus_without_a_broadcast_ping_says_so_and_sends_nothing():
+    bus = _mock({1: XL})
+    assert bus.broadcast_ping() is None and bus.stats.packets_sent == 0
+    with pytest.raises(NotImplementedError, match="^MockBus has no broadcast ping$"):
+        Bus._broadcast_ping(bus)
+    with pytest.raises(NotImplementedError, match="^MockBus has no FAST_SYNC_READ$"):
+        Bus._fast_sync_read(bus, get_model(XL).reg("present_position"), [1])
+
+
+class _Bare(Bus):
+    """The least a backend implements: nothing answers."""
+
+    protocol = "mock"
+    id_range = range(0, 254)
+
+    def _open(self):
+        pass
+
+    def _close(self):
+        pass
+
+    def _ping(self, servo_id):
+        return None
+
+    def _sync_write(self, reg, raw):
+        pass
+
+    def _sync_read(self, reg, ids):
+        return dict.fromkeys(ids)
+
+    def _read(self, servo_id, reg):
+        return None
+
+    def _write(self, servo_id, reg, raw):
+        return False
+
+    def _drain(self):
+        pass
+
+
+def test_a_backend_that_does_not_say_gets_two_retries_and_no_timeout_of_its_own():
+    bus = _Bare("bare", 57_600, {1: XL}).open()
+    assert (bus.retries, bus.timeout_s, bus.sync_read) == (2, None, "on")
+    assert bus.read_positions()[1].attempts == 3
