@@ -384,3 +384,30 @@ def test_whole_number_float_previous_goals_exactly_on_the_tick_limits_are_no_eve
     q[IPX] = -1.0  # below the joint limit: tick 2048
     on = jm.limit(q, {4: 1000.0, 5: np.int64(3000)}, 0.01)  # the careful path: not plain ints
     assert [e.kind for e in on.events] == ["joint", "speed", "speed"]
+
+
+def test_previous_goals_as_an_array_are_checked_as_the_mapping_is():
+    from bridge.handfile import load_hand
+
+    jm = JointMap(load_hand("mock25"))
+    n = len(jm.ids)
+    q = np.zeros(len(JOINTS))
+    inside = jm.to_ticks(q)
+    as_array = np.array([inside[sid] for sid in jm.ids], dtype=np.int64)
+    assert jm.limit(q, as_array, 0.01) == jm.limit(q, inside, 0.01)
+    # out of the tick limits: clamped and reported, as the mapping's are
+    low = {sid: int(jm.tick_min[i]) - 5 for i, sid in enumerate(jm.ids)}
+    from_array = jm.limit(q, np.array(list(low.values()), dtype=np.int64), 0.01)
+    assert from_array == jm.limit(q, low, 0.01) and from_array.events
+    high = np.array([int(t) + 5 for t in jm.tick_max], dtype=np.int64)
+    assert jm.limit(q, high, 0.01) == jm.limit(q, dict(zip(jm.ids, high.tolist(), strict=True)), 0.01)
+    # floats: whole ones accepted, others refused naming the servo, as the mapping's are
+    assert jm.limit(q, as_array.astype(float), 0.01) == jm.limit(q, inside, 0.01)
+    halves = as_array.astype(float)
+    halves[3] += 0.5
+    with pytest.raises(
+        ValueError, match=rf"previous goal of .*servo {jm.ids[3]}\b.* must be integer ticks, got"
+    ):
+        jm.limit(q, halves, 0.01)
+    with pytest.raises(ValueError, match=rf"^previous goals must have shape \({n},\), got \({n - 1},\)$"):
+        jm.limit(q, as_array[:-1], 0.01)
