@@ -411,3 +411,52 @@ def test_previous_goals_as_an_array_are_checked_as_the_mapping_is():
         jm.limit(q, halves, 0.01)
     with pytest.raises(ValueError, match=rf"^previous goals must have shape \({n},\), got \({n - 1},\)$"):
         jm.limit(q, as_array[:-1], 0.01)
+
+
+def _pair(index: float, middle: float) -> np.ndarray:
+    q = _q(index)
+    q[JOINT_INDEX["middle_proximal_x"]] = middle
+    return q
+
+
+@pytest.mark.parametrize(("index", "middle"), [(0.9, 0.3), (1.3, 0.3), (0.3, -0.4), (0.3, 1.2)])
+def test_a_non_finite_target_changes_nothing_for_the_other_servos(index, middle):
+    """Servo 4 (index) and 5 (middle), ticks limited to 1000..2500: a NaN on one joint holds its
+    servo; the other's goal and events (joint clamp, tick clamp) are those of the finite target."""
+    jm = JointMap(_two(tmax=2500))
+    hold = {4: 2048, 5: 2048}
+    finite = jm.clamp(_pair(index, middle), hold)
+    assert finite.events  # every case clamps something
+    for sid, q in ((5, _pair(index, math.nan)), (4, _pair(math.nan, middle))):
+        kept = 4 if sid == 5 else 5
+        got = jm.clamp(q, hold)
+        assert got.goals == {kept: finite.goals[kept], sid: 2048}
+        assert [e for e in got.events if e.kind != "nonfinite"] == [
+            e for e in finite.events if e.servo_ids == (kept,)
+        ]
+        (nan_event,) = [e for e in got.events if e.kind == "nonfinite"]
+        assert (nan_event.servo_ids, nan_event.applied, nan_event.unit) == ((sid,), 2048.0, "ticks")
+
+
+def test_a_joint_over_its_limit_names_only_the_servos_that_keep_their_target():
+    from bridge.handfile import load_hand
+
+    jm = JointMap(load_hand("differential8"))
+    q = np.zeros(len(JOINTS))
+    q[JOINT_INDEX["index_proximal_x"]] = math.nan  # the index pair holds
+    q[JOINT_INDEX["index_proximal_y"]] = 5.0  # over its limit, but only the holding pair uses it
+    q[JOINT_INDEX["middle_proximal_y"]] = 5.0
+    limited = jm.clamp(q, jm.to_ticks(np.zeros(len(JOINTS))))
+    middle = tuple(sorted(s.id for s in jm.hand.servos_of_joint("middle_proximal_y")))
+    index = tuple(sorted(s.id for s in jm.hand.servos_of_joint("index_proximal_y")))
+    joint = [e for e in limited.events if e.kind == "joint"]
+    assert [(tuple(sorted(e.servo_ids)), e.joints) for e in joint] == [(middle, ("middle_proximal_y",))]
+    assert sorted(s for e in limited.events if e.kind == "nonfinite" for s in e.servo_ids) == list(index)
+
+
+@pytest.mark.parametrize("edge", [0.0, 1.0])
+def test_a_target_on_a_joint_limit_beside_a_non_finite_one_is_no_event(edge):
+    jm = JointMap(_two())
+    got = jm.clamp(_pair(edge, math.nan), {4: 2048, 5: 2048})
+    assert [e.kind for e in got.events] == ["nonfinite"]
+    assert got.goals[4] == jm.clamp(_pair(edge, 0.5)).goals[4]
