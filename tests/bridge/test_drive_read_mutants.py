@@ -129,7 +129,38 @@ def test_a_run_stopped_by_a_fault_ends_its_log_with_the_stop_row(tmp_path):
     log.close()
     rows = read_csv_log(tmp_path / "drive.csv")
     last = dict(zip(rows.columns, rows.rows[-1], strict=True))
-    assert last["phase"] == "stop" and last["event"].endswith("reports a hardware fault: overheating; torque off")
+    assert last["phase"] == "stop" and last["event"].endswith(
+        "reports a hardware fault: overheating; torque off"
+    )
     assert all(last[f"load.{sid}"] == "" and last[f"pos.{sid}"] == "" for sid in hand.ids)
     q_cells = [v for k, v in last.items() if k.startswith("q.")]
     assert len(q_cells) == len(JOINTS) and set(q_cells) == {"nan"}  # no pose at a stop
+
+
+def test_a_servo_is_not_stale_for_a_bus_not_read_yet_nor_when_it_answers(tmp_path):
+    driver, buses = _driver(_two_bus_hand(tmp_path))
+    for bus in buses.values():
+        bus.open()
+    stale = driver.config.stale_limit_s
+    driver._last_fresh[:] = 1.5 - 2 * stale  # every servo's last fresh position is old
+    driver._read()  # all answer: nobody is stale, the second bus's servos not before their read
+    buses["main"].fail_reads(2, 1)
+    buses["main"].retries = 0
+    driver._last_fresh[:] = 1.5 - 2 * stale
+    driver._last_fresh[driver.jointmap.index[2]] = 1.5  # the one that fails was fresh just now
+    read = driver._read()  # a servo that answered is never stale, however old its last position
+    assert not read.ok[driver.jointmap.index[2]] and read.ok.sum() == 24
+
+
+def test_read_failures_count_each_servo_once_the_first_in_the_map_too():
+    hand = load_hand("mock25").with_mock_buses()
+    first = None
+
+    def hook(k):
+        if k == 3:
+            buses["main"].fail_reads(first, 3)  # every try of one cycle's read (two retries)
+
+    driver, buses = _driver(hand, source=Hooked(ReplaySource(_targets(10), DT), hook))
+    first = driver.jointmap.ids[0]
+    result = driver.run()
+    assert result.read_failures == 1
