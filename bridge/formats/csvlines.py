@@ -23,17 +23,4 @@ class LineCsvLogWriter(CsvLogWriter):
             raise self.failed
         if self._closed:
             raise ValueError(f"log {self.path} is closed")
-        if self._file is None:
-            self._create()
-        assert self._file is not None
-        try:
-            self._file.write(line)
-            self._file.flush()
-        except OSError as err:
-            file, self._file = self._file, None
-            try:
-                file.close()
-            except OSError:
-                pass
-            raise self._failure(err) from None
-        self.rows += 1
+        self._put(lambda: self._file.write(line))  # type: ignore[union-attr]  (open once _put runs it)

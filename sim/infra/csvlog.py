@@ -15,7 +15,7 @@ import csv
 import json
 import math
 import zlib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
@@ -155,11 +155,16 @@ class CsvLogWriter:
             raise ValueError(f"log {self.path} is closed")
         if len(row) != len(self.columns):
             raise ValueError(f"row has {len(row)} values, header has {len(self.columns)}")
+        self._put(lambda: self._writer.writerow([cell_text(v) for v in row]))
+
+    def _put(self, write: Callable[[], object]) -> None:
+        """One row: ``write`` it to the file (created by the first row) and flush it. A failing disk
+        closes the file and raises the writer's ``OutputError``, which every later row raises too."""
         if self._file is None:
             self._create()
         assert self._file is not None
         try:
-            self._writer.writerow([cell_text(v) for v in row])
+            write()
             self._file.flush()
         except OSError as err:
             file, self._file = self._file, None

@@ -216,7 +216,7 @@ def edit_log(src, dst, fn) -> None:
     dst.write_text("".join(fn(lines)))
 
 
-def test_replay_mock_runs_in_virtual_time(tmp_path, drive_log, capsys):
+def test_replay_mock_runs_in_virtual_time(tmp_path, drive_log, capsys, monkeypatch):
     slow = tmp_path / "slow.csv"  # 60 s of trajectory: the same rows, spread out in t
 
     def stretch(lines):
@@ -229,12 +229,20 @@ def test_replay_mock_runs_in_virtual_time(tmp_path, drive_log, capsys):
     edit_log(drive_log, slow, stretch)
     duration = (len(slow.read_text().splitlines()) - 2) * 0.5
     args = ["replay", str(slow), "--hand", "tendon5", "--mock", "--rate", "100", "--json"]
-    t0 = time.monotonic()
+    from bridge import drive
+
+    sleeps = []  # how each driver made waits: a replay paced in real time gets time.sleep
+    made = drive.Driver.__init__
+
+    def spy(self, *a, **kw):
+        made(self, *a, **kw)
+        sleeps.append(self.sleep)
+
+    monkeypatch.setattr(drive.Driver, "__init__", spy)
     assert main([*args, "--log", str(tmp_path / "r.csv")]) == 0
-    elapsed = time.monotonic() - t0
     summary = json.loads(capsys.readouterr().out)
     assert summary["stopped_by"] == "end" and summary["cycles"] >= 100 * duration > 1000
-    assert elapsed < duration / 2  # not paced in real time
+    assert sleeps and all(s is not time.sleep for s in sleeps)  # virtual time, not the wall clock
 
 
 def test_replay_refuses_a_big_time_jump_at_once(tmp_path, drive_log, capsys):
