@@ -459,9 +459,10 @@ class _Pinging(MockBus):
 
 def test_a_broadcast_ping_is_one_packet_whose_answers_come_in_id_order_and_leave_no_status():
     bus = _mock({1: AX}, _Pinging)
+    bus.read_positions()
     found = bus.broadcast_ping()
     assert list(found.items()) == [(1, 1190), (3, 1200)]
-    assert bus.stats.packets_sent == 1
+    assert bus.stats.packets_sent == 2  # the read's, and the ping's one
     bus.read_positions()
     assert bus.faults() == {} and 3 not in bus.last_status()
 
