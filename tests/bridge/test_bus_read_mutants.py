@@ -470,9 +470,9 @@ def test_a_broadcast_ping_is_one_packet_whose_answers_come_in_id_order_and_leave
 def test_a_bus_without_a_broadcast_ping_says_so_and_sends_nothing():
     bus = _mock({1: XL})
     assert bus.broadcast_ping() is None and bus.stats.packets_sent == 0
-    with pytest.raises(NotImplementedError, match="^MockBus has no broadcast ping$"):
+    with pytest.raises(NotImplementedError, match=r"^MockBus has no broadcast ping$"):
         Bus._broadcast_ping(bus)
-    with pytest.raises(NotImplementedError, match="^MockBus has no FAST_SYNC_READ$"):
+    with pytest.raises(NotImplementedError, match=r"^MockBus has no FAST_SYNC_READ$"):
         Bus._fast_sync_read(bus, get_model(XL).reg("present_position"), [1])
 
 
