@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from test_drive import Hooked  # wraps a source, calls hook(k) before cycle k
-from test_drive_mutants import DT, _targets
+from test_drive_mutants import DT, _Rows, _targets
 
 from bridge.buses.mock import ManualClock
 from bridge.drive import DriveConfig, DriveFaultError, Driver, bus_for
@@ -84,14 +84,6 @@ def test_a_one_bus_read_hands_on_the_buss_times_and_tries():
     i = driver.jointmap.index[5]
     assert read.times.tolist() == [1.5] * 25
     assert read.attempts[i] == 2 and read.attempts.sum() == 26
-
-
-class _Rows:
-    def __init__(self):
-        self.records = []
-
-    def write(self, rec):
-        self.records.append(rec)
 
 
 def test_a_load_asked_for_but_not_read_is_logged_empty_never_as_a_value():
