@@ -115,6 +115,7 @@ def test_torque_off_on_mock_hand(capsys):
     assert "torque off on 25/25 servos" in capsys.readouterr().out
 
 
+@pytest.mark.timeout(180)  # up to 90 s for the run to get under way on a loaded machine, then 30 s to stop
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_mid_dry_run_leaves_torque_off_and_the_log_complete(tmp_path, sig):
     log = tmp_path / "sig.csv"
@@ -125,10 +126,13 @@ def test_a_signal_mid_dry_run_leaves_torque_off_and_the_log_complete(tmp_path, s
         stderr=subprocess.PIPE,
         text=True,
     )
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline:  # wait until the trajectory is under way
-        if log.exists() and log.read_text().count("\n") > 120:
-            break
+    # wait until the trajectory is under way (a loaded machine may take a minute to start it: the
+    # signal must not arrive before the run has begun, which a run never started would not log)
+    deadline = time.monotonic() + 90
+    while not (log.exists() and log.read_text().count("\n") > 120):
+        assert time.monotonic() < deadline and proc.poll() is None, (
+            "the dry-run did not get under way in 90 s"
+        )
         time.sleep(0.05)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=30)
