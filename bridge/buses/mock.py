@@ -251,10 +251,8 @@ class MockBus(Bus):
             self.mock_servos[sid] = MockServo(self, i, model, regs)
         # (sid, address, size) -> block layout; ("pack", address, size, ids, support) -> ``_packing``
         self._layouts: dict[tuple, tuple | None] = {}
-        self._signed: dict[tuple[int, int], dict[int, Register | None]] = {}
-        self._rows: dict[
-            tuple[int, ...], np.ndarray
-        ] = {}  # IDs -> rows (``_rows_of``)  # (address, size) -> id -> item
+        self._signed: dict[tuple[int, int], dict[int, Register | None]] = {}  # (address, size) -> id -> item
+        self._rows: dict[tuple[int, ...], np.ndarray] = {}  # IDs -> rows (``_rows_of``)
         # a subclass that changes what a servo answers (tests do) always takes the per-servo path
         self._plain = (
             type(self)._answers is MockBus._answers and type(self)._status_byte is MockBus._status_byte
