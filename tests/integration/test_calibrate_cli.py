@@ -11,6 +11,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -50,8 +51,11 @@ def turn(emu: Emulator, sid: int, waypoints: list[float]) -> None:
         at = w
 
 
-def start(hand_path: Path, port: str, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen(
+def start(hand_path: Path, port: str, *extra: str, within_s: float = 90.0) -> subprocess.Popen:
+    """``graspbridge calibrate`` as a child talking through pipes. A watchdog kills it after
+    ``within_s``: a test blocked reading its output (a prompt that never comes) then sees the output
+    end and fails on the child's exit code, instead of hanging where no per-test timeout reaches."""
+    proc = subprocess.Popen(
         [sys.executable, "-m", "bridge", "calibrate", "--hand", str(hand_path), "--port", port, *extra],
         cwd=ROOT,
         stdin=subprocess.PIPE,
@@ -60,6 +64,10 @@ def start(hand_path: Path, port: str, *extra: str) -> subprocess.Popen:
         text=True,
         bufsize=1,
     )
+    watchdog = threading.Timer(within_s, proc.kill)
+    watchdog.daemon = True
+    watchdog.start()
+    return proc
 
 
 TENDON5_FACTS = [(-1.35, 1), (-2.42, -1), (-2.42, 1), (-2.42, -1), (-2.42, 1)]  # (offset, direction)
