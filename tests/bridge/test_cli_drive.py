@@ -120,7 +120,9 @@ def test_torque_off_on_mock_hand(capsys):
 def test_a_signal_mid_dry_run_leaves_torque_off_and_the_log_complete(tmp_path, sig):
     log = tmp_path / "sig.csv"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "bridge", "dry-run", "--realtime", "--log", str(log)],
+        # a minute-long plan: a run stalled by a loaded machine catches up on its slots back to back,
+        # and a six-second one could finish between the test's look at the log and the signal
+        [sys.executable, "-m", "bridge", "dry-run", "--realtime", "--set", "duration=60", "--log", str(log)],
         cwd=ROOT,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
