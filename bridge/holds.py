@@ -19,14 +19,12 @@ away or fell: the finger may close again), or when the source opens the joint be
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from sim.names import JOINT_INDEX
 
-from .buses.base import Reading
 from .buses.present import PresentRead
 from .handfile import Hand
 from .jointmap import JointMap
@@ -62,22 +60,14 @@ class ContactHolds:
         self._carried: dict[str, tuple[int, ...]] = {}  # joint -> ``carried_particles`` (names only)
         self._flexions = tuple([j for j in s.joints if j.endswith(FLEXION_SUFFIXES)] for s in self._servos)
 
-    def update(
-        self, positions: Mapping[int, Reading], loads: Mapping[int, Reading], q: np.ndarray
-    ) -> list[str]:
-        """``update_arrays`` of readings by servo ID (a servo left out, or whose reading failed or
-        carries no value, has nothing fresh)."""
-        return self.update_arrays(_present(self.jointmap.ids, positions, loads), q)
-
     def update_arrays(self, read: PresentRead, q: np.ndarray) -> list[str]:
         """Start the holds of servos whose fresh load (``read.load_ok``) passed their threshold, end
         those whose load fell away; ``read`` in the joint map's order, ``q``: the angles commanded
         this cycle. Returns the events, one line each, in the servos' order."""
         loads = read.loads
-        with np.errstate(invalid="ignore"):  # NaN: no threshold, never over or under
-            magnitude = np.abs(loads)
-            over = read.load_ok & (magnitude >= self._threshold)
-            under = read.load_ok & (magnitude < self._release)
+        magnitude = np.abs(loads)  # against a NaN threshold (none): never over, never under
+        over = read.load_ok & (magnitude >= self._threshold)
+        under = read.load_ok & (magnitude < self._release)
         if self.holds:
             holding = {h.servo_id for h in self.holds.values()}
             under &= np.array([sid in holding for sid in read.ids], dtype=bool)
@@ -88,10 +78,7 @@ class ContactHolds:
         events: list[str] = []
         measured = None
         for i in np.flatnonzero(over | under):
-            s, value = self._servos[i], loads[i]
-            value = (
-                value.item() if isinstance(value, np.generic) else value
-            )  # as read: an int, or what was given
+            s, value = self._servos[i], loads[i]  # formats as read (a NumPy int prints as an int)
             flexions = self._flexions[i]
             if over[i]:
                 new = [j for j in flexions if j not in self.holds]
@@ -119,12 +106,9 @@ class ContactHolds:
                     )
         return events
 
-    def measured(self, positions: Mapping[int, Reading], q: np.ndarray) -> np.ndarray:
-        """The joint angles (25,) the fresh positions give; NaN where a servo's read failed."""
-        return self.measured_array(_present(self.jointmap.ids, positions, {}), q)
-
     def measured_array(self, read: PresentRead, q: np.ndarray) -> np.ndarray:
-        """``measured`` of a read in the joint map's order (``read.ok``: fresh)."""
+        """The joint angles (25,) the fresh positions of ``read`` give (in the joint map's order,
+        ``read.ok``: fresh); NaN where a servo's read failed."""
         ticks = np.where(read.ok, read.positions, np.nan)
         return self.jointmap.to_joints_array(ticks, default=q)
 
@@ -160,22 +144,3 @@ class ContactHolds:
         for j, h in self.ever.items():
             out.setdefault(self.hand.servo(h.servo_id).describe(), {})[j] = round(h.at, 6)
         return out
-
-
-def _present(
-    ids: tuple[int, ...], positions: Mapping[int, Reading], loads: Mapping[int, Reading]
-) -> PresentRead:
-    """Readings by servo ID as a ``PresentRead`` in the order of ``ids`` (fresh: ok with a value)."""
-
-    def arrays(readings: Mapping[int, Reading]) -> tuple[np.ndarray, np.ndarray]:
-        got = [readings.get(sid) for sid in ids]
-        fresh = [r is not None and r.ok and r.value is not None for r in got]
-        values = [r.value if f else 0 for r, f in zip(got, fresh, strict=True)]  # type: ignore[union-attr]
-        # ints as int64; anything else kept as given (a float load prints as it did)
-        exact = np.int64 if all(type(v) is int for v in values) else object
-        return np.array(values, dtype=exact), np.array(fresh, dtype=bool)
-
-    p, ok = arrays(positions)
-    v, load_ok = arrays(loads)
-    nan, zero = np.full(len(ids), np.nan), np.zeros(len(ids), dtype=np.int64)
-    return PresentRead(ids, p, v, ok, load_ok, nan, zero, {}, {})

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from holds_helpers import update
 from test_drive import Hooked  # wraps a source, calls hook(k) before cycle k
 
 from bridge.buses.mock import ManualClock
@@ -378,14 +379,14 @@ def _q(**joints):
 def test_a_load_at_the_threshold_holds_the_flexion_joints_only():
     driver = _unit_driver()
     q = _q(index_proximal_x=0.4, index_proximal_y=0.1)
-    events = driver.holds.update({}, {11: _reading(300)}, q)  # no position read: held where commanded
+    events = update(driver.holds, {}, {11: _reading(300)}, q)  # no position read: held where commanded
     assert list(driver.holds.holds) == ["index_proximal_x"]  # the spread joint goes on
     hold = driver.holds.holds["index_proximal_x"]
     assert (hold.servo_id, hold.at, hold.goal) == (11, 0.4, pytest.approx(0.4 + SQUEEZE_RAD))
     d11 = driver.hand.servo(11).describe()
     assert events == [f"contact: {d11} load 300 >= 300, index_proximal_x holds at 0.4000 rad"]
     # held once: a later, larger load does not move the hold or repeat the event
-    assert driver.holds.update({}, {11: _reading(-900), 12: _reading(-900)}, _q(index_proximal_x=0.9)) == []
+    assert update(driver.holds, {}, {11: _reading(-900), 12: _reading(-900)}, _q(index_proximal_x=0.9)) == []
     assert driver.holds.holds["index_proximal_x"].at == 0.4
 
 
@@ -400,7 +401,7 @@ def test_contact_looks_at_every_servo_past_one_below_its_threshold_or_unread():
         16: _reading(900),  # not this servo's threshold (none)
         17: _reading(301),
     }
-    events = driver.holds.update({}, loads, q)
+    events = update(driver.holds, {}, loads, q)
     assert {j: h.at for j, h in driver.holds.holds.items()} == {
         "ring_proximal_x": 0.6,
         "thumb_proximal_x": 0.7,
@@ -415,7 +416,7 @@ def test_contact_looks_at_every_servo_past_one_below_its_threshold_or_unread():
 def test_a_failed_load_read_never_holds_even_with_a_value():
     driver = _unit_driver()
     failed = _reading(900, ok=False)  # a value that is not fresh is not a load
-    assert driver.holds.update({}, {11: failed, 12: _reading(None)}, _q(index_proximal_x=0.4)) == []
+    assert update(driver.holds, {}, {11: failed, 12: _reading(None)}, _q(index_proximal_x=0.4)) == []
     assert driver.holds.holds == {}
 
 

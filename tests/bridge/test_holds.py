@@ -5,6 +5,7 @@ give the joints the servos reached."""
 
 import numpy as np
 import pytest
+from holds_helpers import update
 
 from bridge.buses.base import Reading
 from bridge.buses.mock import ManualClock
@@ -40,7 +41,7 @@ def test_a_load_over_the_threshold_holds_at_the_measured_angle_and_presses_beyon
     measured_q = q.copy()
     measured_q[IDX] = 0.5
     positions = _fresh(jm.to_ticks(measured_q))
-    events = holds.update(positions, _fresh({servo.id: servo.load_threshold}), q)
+    events = update(holds, positions, _fresh({servo.id: servo.load_threshold}), q)
     assert len(events) == 1 and events[0].startswith(f"contact: servo {servo.id}")
     held, touched = holds.sensed()
     assert held["index_proximal_x"] == pytest.approx(0.5, abs=jm.rad_per_tick[0] * 2)
@@ -55,13 +56,13 @@ def test_a_failed_load_read_decides_nothing_and_a_fallen_load_ends_the_hold():
     q = np.zeros(len(JOINTS))
     q[IDX] = 0.6
     positions = _fresh(JointMap(hand).to_ticks(q))
-    assert holds.update(positions, {servo.id: Reading(None, False, None, error="no reply")}, q) == []
-    holds.update(positions, _fresh({servo.id: servo.load_threshold}), q)
+    assert update(holds, positions, {servo.id: Reading(None, False, None, error="no reply")}, q) == []
+    update(holds, positions, _fresh({servo.id: servo.load_threshold}), q)
     stale = {servo.id: Reading(None, False, None, error="no reply")}
-    assert holds.update(positions, stale, q) == [] and "index_proximal_x" in holds.holds
+    assert update(holds, positions, stale, q) == [] and "index_proximal_x" in holds.holds
     # just above the release level: still held; below it: free, and said so
-    assert holds.update(positions, _fresh({servo.id: RELEASE_FRACTION * servo.load_threshold}), q) == []
-    events = holds.update(positions, _fresh({servo.id: RELEASE_FRACTION * servo.load_threshold - 1}), q)
+    assert update(holds, positions, _fresh({servo.id: RELEASE_FRACTION * servo.load_threshold}), q) == []
+    events = update(holds, positions, _fresh({servo.id: RELEASE_FRACTION * servo.load_threshold - 1}), q)
     assert events and events[0].startswith("contact released") and not holds.holds
     assert holds.report() == {servo.describe(): {"index_proximal_x": pytest.approx(0.6, abs=1e-3)}}
 
@@ -71,7 +72,7 @@ def test_a_source_that_opens_the_finger_ends_the_hold():
     servo = hand.servos_of_joint("index_proximal_x")[0]
     q = np.zeros(len(JOINTS))
     q[IDX] = 0.6
-    holds.update(_fresh(JointMap(hand).to_ticks(q)), _fresh({servo.id: servo.load_threshold}), q)
+    update(holds, _fresh(JointMap(hand).to_ticks(q)), _fresh({servo.id: servo.load_threshold}), q)
     at = holds.holds["index_proximal_x"].at
     q[IDX] = at - 0.0005  # within the tolerance: still held, pressing
     assert holds.apply(q)[IDX] > at
@@ -239,8 +240,8 @@ def test_a_servo_already_holding_does_not_keep_the_next_one_from_holding():
     first, later = hand.servo(4), hand.servo(8)  # index_proximal_x, then middle_proximal_x
     q = np.zeros(len(JOINTS))
     positions = _fresh(JointMap(hand).to_ticks(q))
-    holds.update(positions, _fresh({first.id: first.load_threshold}), q)
-    events = holds.update(positions, _fresh({first.id: 400.0, later.id: 400.0}), q)
+    update(holds, positions, _fresh({first.id: first.load_threshold}), q)
+    events = update(holds, positions, _fresh({first.id: 400.0, later.id: 400.0}), q)
     assert len(events) == 1 and events[0].startswith(f"contact: servo {later.id}")
     assert set(holds.holds) == {"index_proximal_x", "middle_proximal_x"}
 
@@ -262,10 +263,27 @@ def test_a_release_names_the_level_and_every_joint_it_frees():
     servo = hand.servo(4)
     q = np.zeros(len(JOINTS))
     positions = _fresh(JointMap(hand).to_ticks(q))
-    assert len(holds.update(positions, _fresh({4: 300.0}), q)) == 2  # one event per joint held
-    assert holds.update(positions, _fresh({4: 149.0}), q) == [
+    assert len(update(holds, positions, _fresh({4: 300.0}), q)) == 2  # one event per joint held
+    assert update(holds, positions, _fresh({4: 149.0}), q) == [
         f"contact released: {servo.describe()} load 149.0 < 150, index_proximal_x, index_intermediate_x free"
     ]
+
+
+def test_a_release_frees_only_the_joints_still_held_when_the_source_opened_one():
+    hand, holds = _tendon_holds()
+    servo = hand.servo(4)
+    q = np.zeros(len(JOINTS))
+    q[[IDX, JOINT_INDEX["index_intermediate_x"]]] = 0.5
+    positions = _fresh(JointMap(hand).to_ticks(q))
+    assert len(update(holds, positions, _fresh({4: 300.0}), q)) == 2
+    opened = q.copy()
+    opened[IDX] = 0.1  # the source opens the proximal joint: its hold ends, the intermediate's stays
+    holds.apply(opened)
+    assert list(holds.holds) == ["index_intermediate_x"]
+    assert update(holds, positions, _fresh({4: 100.0}), opened) == [
+        f"contact released: {servo.describe()} load 100.0 < 150, index_intermediate_x free"
+    ]
+    assert holds.holds == {}
 
 
 def test_a_stale_position_with_a_value_is_not_taken_as_measured():
@@ -277,7 +295,7 @@ def test_a_stale_position_with_a_value_is_not_taken_as_measured():
     old = q.copy()
     old[IDX] = 0.2
     positions = {sid: Reading(v, False, None, error="no reply") for sid, v in jm.to_ticks(old).items()}
-    holds.update(positions, _fresh({servo.id: servo.load_threshold}), q)
+    update(holds, positions, _fresh({servo.id: servo.load_threshold}), q)
     assert holds.holds["index_proximal_x"].at == 0.6  # the commanded angle: no fresh measurement
 
 
@@ -285,7 +303,7 @@ def test_a_held_joint_the_source_leaves_unset_does_not_stop_the_other_holds():
     hand, holds = _holds()
     q = np.zeros(len(JOINTS))
     positions = _fresh(JointMap(hand).to_ticks(q))
-    holds.update(positions, _fresh({4: 300.0, 8: 300.0}), q)
+    update(holds, positions, _fresh({4: 300.0, 8: 300.0}), q)
     q[IDX] = np.nan  # the first hold's joint: not commanded this cycle
     sent = holds.apply(q)
     assert (
@@ -301,7 +319,7 @@ def test_a_source_exactly_at_the_open_tolerance_still_holds():
     hand, holds = _holds()
     q = np.zeros(len(JOINTS))
     q[IDX] = 0.6
-    holds.update(_fresh(JointMap(hand).to_ticks(q)), _fresh({4: 300.0}), q)
+    update(holds, _fresh(JointMap(hand).to_ticks(q)), _fresh({4: 300.0}), q)
     h = holds.holds["index_proximal_x"]
     q[IDX] = h.at - OPEN_TOL_RAD
     assert holds.apply(q)[IDX] == h.goal and "index_proximal_x" in holds.holds
@@ -313,6 +331,6 @@ def test_the_report_rounds_the_held_angle_to_a_microradian():
     q[IDX] = 0.123456789  # commanded below the measured angle: held at the commanded one
     measured = q.copy()
     measured[IDX] = 0.6
-    holds.update(_fresh(JointMap(hand).to_ticks(measured)), _fresh({4: 300.0}), q)
+    update(holds, _fresh(JointMap(hand).to_ticks(measured)), _fresh({4: 300.0}), q)
     assert holds.holds["index_proximal_x"].at == 0.123456789
     assert holds.report() == {hand.servo(4).describe(): {"index_proximal_x": 0.123457}}
