@@ -53,9 +53,7 @@ class ContactHolds:
         self.ever: dict[str, Hold] = {}  # every joint held during the run -> its last hold
         # per servo, in the joint map's order: its load threshold (NaN: none), its flexion joints
         self._servos = tuple(hand.servo(sid) for sid in jointmap.ids)
-        self._threshold = np.array(
-            [np.nan if s.load_threshold is None else s.load_threshold for s in self._servos], dtype=float
-        )
+        self._threshold = np.array([s.load_threshold for s in self._servos], dtype=float)  # None: NaN
         self._release = RELEASE_FRACTION * self._threshold
         self._carried: dict[str, tuple[int, ...]] = {}  # joint -> ``carried_particles`` (names only)
         self._flexions = tuple([j for j in s.joints if j.endswith(FLEXION_SUFFIXES)] for s in self._servos)
