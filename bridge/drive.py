@@ -270,7 +270,7 @@ class Driver:
         """Temperature and voltage out of the hand's ``health`` limits: raise DriveFaultError to stop,
         or (``on_fault="warn"``) return a warning event, once per servo and kind."""
         problems = health_problems(self.hand.health, temperatures, volts)
-        events = [self._stop_or_warn(sid, what, what, what.split(" ", 1)[0]) for sid, what in problems]
+        events = [self._stop_or_warn(sid, what, what, what.partition(" ")[0]) for sid, what in problems]
         return "; ".join(e for e in events if e)
 
     def _check_stale(self, read: PresentRead, now: float, rows: np.ndarray | None = None) -> None:
@@ -503,9 +503,7 @@ class Driver:
 
     def _port_lost(self, err: PortError, failures: list) -> PortLostError:
         """The error for a port that went away mid-run: the port, why, and where torque is unconfirmed."""
-        port = getattr(err, "port", None) or next(
-            (b.port for b in self.buses.values() if not b.is_open), "the port"
-        )
+        port = err.port or next((b.port for b in self.buses.values() if not b.is_open), "the port")
         reason = str(err).split(": ", 1)[-1] if str(err).startswith("cannot use port") else str(err)
         return PortLostError(
             f"port {port} went away during the run ({reason}); {_torque_text(self.hand, failures)}"
@@ -583,13 +581,9 @@ class Driver:
 
 def _fresh(ids: tuple[int, ...], values: np.ndarray, fresh: np.ndarray) -> dict[int, int | None]:
     """{id: value} for a log row, None where the value is not fresh (never an old value)."""
-    if fresh.all():
-        return dict(zip(ids, values.tolist(), strict=True))
-    return dict(
-        zip(
-            ids, [v if f else None for v, f in zip(values.tolist(), fresh.tolist(), strict=True)], strict=True
-        )
-    )
+    if not fresh.all():
+        values = np.where(fresh, values, None)  # an object array: Python ints, and None
+    return dict(zip(ids, values.tolist(), strict=True))
 
 
 def _torque_text(hand: Hand, failures: list) -> str:

@@ -19,7 +19,7 @@ from bridge.drive import DriveConfig, DriveFaultError, Driver, bus_for
 from bridge.drivelog import DriveLogWriter
 from bridge.handfile import load_hand
 from bridge.sources import ReplaySource
-from sim.infra.csvlog import read_csv_log
+from sim.infra.csvlog import CsvLogWriter, read_csv_log
 from sim.names import JOINTS
 
 HANDS = Path(__file__).resolve().parents[2] / "config" / "hands"
@@ -107,14 +107,20 @@ def test_a_load_asked_for_but_not_read_is_logged_empty_never_as_a_value():
     assert log.records[-1].loads == {}  # not asked for outside the close
 
 
-def test_a_run_stopped_by_a_fault_ends_its_log_with_the_stop_row(tmp_path):
+@pytest.mark.parametrize("writer", ["line", "row"])
+def test_a_run_stopped_by_a_fault_ends_its_log_with_the_stop_row(tmp_path, writer):
     hand = load_hand("mock25").with_mock_buses()
 
     def hook(k):
         if k == 5:
             buses["main"].set_fault(7, "overheating")
 
-    log = DriveLogWriter(tmp_path / "drive.csv", hand.ids, {"test": True})
+    def by_rows(columns, meta):  # a writer without write_line: the log hands it row() lists
+        return CsvLogWriter(tmp_path / "drive.csv", columns, meta)
+
+    make = by_rows if writer == "row" else None
+    log = DriveLogWriter(tmp_path / "drive.csv", hand.ids, {"test": True}, make_writer=make)
+    assert (log._write_line is None) == (writer == "row")
     driver, buses = _driver(hand, log=log, source=Hooked(ReplaySource(_targets(30), DT), hook))
     with pytest.raises(DriveFaultError, match="overheating"):
         driver.run()
