@@ -483,15 +483,8 @@ class Bus(ABC):
         positions: dict[int, Reading] = {}
         out_loads: dict[int, Reading] = {}
         wanted_set = set(wanted)
-        for sid, p, load, ok, t, tries in zip(
-            read.ids,
-            read.positions.tolist(),
-            read.loads.tolist(),
-            read.ok.tolist(),
-            read.times.tolist(),
-            read.attempts.tolist(),
-            strict=True,
-        ):
+        columns = (read.positions, read.loads, read.ok, read.times, read.attempts)
+        for sid, p, load, ok, t, tries in zip(read.ids, *(c.tolist() for c in columns), strict=True):
             fault = read.faults.get(sid)
             if ok:
                 # the same reply: the same ok, time, attempts and fault
