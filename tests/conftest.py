@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 
 import pytest
@@ -28,8 +29,23 @@ PTY_TIMED = (
 SWITCH_INTERVAL_S = 0.0005
 
 
+# Signals a shell ignores for the commands it starts: SIGINT and SIGQUIT for a job put in the
+# background by a shell without job control (``pytest &`` in a script), SIGHUP under ``nohup``. An
+# ignored disposition is inherited by every child, and the torque guard rightly leaves an ignored
+# signal alone, so the tests that signal a child ``graspbridge`` (Ctrl-C at a calibration prompt, a
+# SIGINT mid-dry-run) would see it ignored and the run go on. The tests expect a foreground shell's.
+SHELL_IGNORED = tuple(getattr(signal, n) for n in ("SIGINT", "SIGQUIT", "SIGHUP") if hasattr(signal, n))
+
+
+def _foreground_signals() -> None:
+    for sig in SHELL_IGNORED:
+        if signal.getsignal(sig) == signal.SIG_IGN:
+            signal.signal(sig, signal.default_int_handler if sig == signal.SIGINT else signal.SIG_DFL)
+
+
 def pytest_configure(config) -> None:
     sys.setswitchinterval(SWITCH_INTERVAL_S)
+    _foreground_signals()
 
 
 def pytest_collection_modifyitems(config, items) -> None:
