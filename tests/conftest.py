@@ -48,6 +48,17 @@ def pytest_configure(config) -> None:
     _foreground_signals()
 
 
+@pytest.fixture(autouse=True)
+def _empty_block_caches():
+    """Every test starts with the present and health blocks uncomputed, so a test that reads through
+    them runs the code that works them out. Mutation testing forks each mutant from a process whose
+    earlier test run filled these module caches: a mutant of that code would otherwise never run."""
+    from bridge.buses import health, present
+
+    present._BLOCKS.clear()
+    health._BLOCKS.clear()
+
+
 def pytest_collection_modifyitems(config, items) -> None:
     for item in items:
         if item.nodeid.startswith(PTY_TIMED):

@@ -162,3 +162,36 @@ def test_encoding_and_decoding_many_values_is_each_one():
                 [encode_value(reg, v) for v in bad]
             assert str(err.value) == str(one.value)
     assert encode_all(regs[0], []) == [] and decode_all(regs[0], []) == []
+
+
+def test_a_raw_value_outside_the_block_is_refused_naming_it():
+    block = present_block(get_model("sts3215"))  # 6 bytes
+    limit = 1 << 48
+    for bad in (limit, -1):
+        with pytest.raises(OverflowError, match=rf"^{bad} does not fit the 6-byte present block$"):
+            block.split(bad)
+    # the first value that does not fit is named, past ones that do (0 among them)
+    with pytest.raises(OverflowError, match=rf"^{limit} does not fit the 6-byte present block$"):
+        block.split_all([0, 7, limit, -1])
+    with pytest.raises(OverflowError, match=r"^-1 does not fit the 6-byte present block$"):
+        block.split_all([0, -1, limit])
+
+
+def test_a_load_exactly_max_span_from_the_block_start_is_still_read():
+    base = get_model("sts3215")
+    regs = dict(base.registers)
+    regs["present_load"] = Register(56 + MAX_SPAN - 2, 2, access="r", sign_bit=10, sign_magnitude=True)
+    m = dataclasses.replace(base, name="sts-wide", registers=MappingProxyType(regs))
+    block = present_block(m)
+    assert (block.address, block.length, block.load) == (56, MAX_SPAN, regs["present_load"])
+    assert block.byte_order == base.byte_order == "little"
+
+
+def test_a_cached_block_of_another_model_under_the_same_id_is_not_handed_out():
+    from bridge.buses import present
+
+    sts, scs = get_model("sts3215"), get_model("scs0009")
+    present._BLOCKS[id(sts)] = (scs, present_block(scs))  # an id reused by a model since collected
+    block = present_block(sts)
+    assert block.byte_order == "little" and present._BLOCKS[id(sts)] == (sts, block)
+    assert present_block(sts) is block  # and kept from then on
