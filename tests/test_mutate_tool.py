@@ -35,6 +35,17 @@ def test_the_reviewed_equivalents_parse_and_name_configured_modules():
             re.compile(line[3:])
 
 
+def test_an_equivalent_whose_code_holds_the_separator_parses_whole(tmp_path, monkeypatch):
+    f = tmp_path / "eq.txt"
+    f.write_text(
+        "# a comment\nbridge/jointmap.py | bad = (x <= lo) | (x > hi) | a goal on a limit: the same\n"
+    )
+    monkeypatch.setattr(mutate, "EQUIVALENTS", f)
+    assert mutate._equivalents() == {
+        ("bridge/jointmap.py", "bad = (x <= lo) | (x > hi)"): "a goal on a limit: the same"
+    }
+
+
 def test_list_runs_without_mutmut():
     out = subprocess.run(
         [sys.executable, str(ROOT / "tools" / "mutate.py"), "--list"],

@@ -160,8 +160,10 @@ def _equivalents() -> dict[tuple[str, str], str]:
     if EQUIVALENTS.exists():
         for raw in EQUIVALENTS.read_text(encoding="utf-8").splitlines():
             if raw.strip() and not raw.startswith("#"):
-                module, line, why = (part.strip() for part in raw.split(" | ", 2))
-                out[(module, line)] = why
+                # the code may hold " | " itself: the module is before the first, the why after the last
+                module, rest = raw.split(" | ", 1)
+                line, why = rest.rsplit(" | ", 1)
+                out[(module.strip(), line.strip())] = why.strip()
     return out
 
 
