@@ -12,9 +12,10 @@ model's addresses, widths, byte order, sign encoding and sync-read support are w
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Literal
+from typing import Generic, Literal, TypeVar
 
 Access = Literal["r", "rw"]
 Area = Literal["eeprom", "ram"]
@@ -101,6 +102,28 @@ class ServoModel:
     def baud_code(self, baud: int) -> int | None:
         """The Baud Rate register value for ``baud`` bit/s, or None if the firmware has none for it."""
         return next((code for code, bps in self.baud_rates.items() if bps == baud), None)
+
+
+T = TypeVar("T")
+
+
+class PerModel(Generic[T]):
+    """``make(model)`` worked out once per model record: ``PerModel(make)(model)``. Keyed by the
+    record's identity, not its name (a hand file may define a model under a shipped model's name
+    with other registers); the cache holds the record, so its id is never reused while it is kept."""
+
+    def __init__(self, make: Callable[[ServoModel], T]):
+        self._make = make
+        self._cache: dict[int, tuple[ServoModel, T]] = {}
+
+    def __call__(self, model: ServoModel) -> T:
+        hit = self._cache.get(id(model))
+        if hit is None:
+            hit = self._cache[id(model)] = (model, self._make(model))
+        return hit[1]
+
+    def clear(self) -> None:
+        self._cache.clear()
 
 
 def _load_shipped() -> tuple[MappingProxyType, MappingProxyType]:

@@ -99,6 +99,13 @@ MODULES: dict[str, tuple[str, ...]] = {
     "bridge/buses/sdkbus.py": _BUS_TESTS,
     # the present and health blocks: where a reading lies in the bytes of one read, and its decoding
     "bridge/buses/present.py": (*_BUS_TESTS, "tests/bridge/test_drive_mutants.py"),
+    # the models' registers and value encoding: every goal and reading goes through them
+    "bridge/servo_models.py": (
+        *_BUS_TESTS,
+        "tests/bridge/test_model_data.py",
+        "tests/bridge/test_handfile_models.py",
+        "tests/emulator/test_wire_sizes.py",
+    ),
     "bridge/buses/health.py": (*_BUS_TESTS, "tests/bridge/test_drive_mutants.py"),
     "bridge/buses/dynamixel.py": _BUS_TESTS,
     "bridge/buses/feetech.py": _BUS_TESTS,

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from bridge.servo_models import Register, ServoModel, decode_value
+from bridge.servo_models import PerModel, Register, ServoModel, decode_value
 
 VOLTAGE_REGISTERS = ("present_input_voltage", "present_voltage")
 VOLT_PER_UNIT = 0.1
@@ -48,16 +48,10 @@ class HealthBlock:
         return decode_value(reg, int.from_bytes(data[start : start + reg.size], self.byte_order))  # type: ignore[arg-type]
 
 
-_BLOCKS: dict[int, tuple[ServoModel, HealthBlock | None]] = {}
-
-
 def health_block(model: ServoModel) -> HealthBlock | None:
     """The health block of ``model``, or None when it has no voltage and temperature registers side
     by side (its health is then not read). Computed once per model record."""
-    hit = _BLOCKS.get(id(model))
-    if hit is None or hit[0] is not model:
-        hit = _BLOCKS[id(model)] = (model, _block_of(model))
-    return hit[1]
+    return _BLOCKS(model)
 
 
 def _block_of(model: ServoModel) -> HealthBlock | None:
@@ -70,3 +64,6 @@ def _block_of(model: ServoModel) -> HealthBlock | None:
     if end - start > voltage.size + temperature.size:  # not neighbours: not one read
         return None
     return HealthBlock(Register(start, end - start, access="r"), voltage, temperature, model.byte_order)
+
+
+_BLOCKS: PerModel[HealthBlock | None] = PerModel(_block_of)

@@ -36,7 +36,7 @@ from functools import cached_property
 
 import numpy as np
 
-from bridge.servo_models import Register, ServoModel, decode_all, decode_value
+from bridge.servo_models import PerModel, Register, ServoModel, decode_all, decode_value
 
 __all__ = ["MAX_SPAN", "PresentBlock", "PresentRead", "present_block"]
 
@@ -133,17 +133,9 @@ class PresentRead:
     errors: Mapping[int, str]
 
 
-# id(model) -> (model, its block). Keyed by the record, not its name: a hand file may define a model
-# under a shipped model's name with other registers. The model is kept so that its id stays unique.
-_BLOCKS: dict[int, tuple[ServoModel, PresentBlock]] = {}
-
-
 def present_block(model: ServoModel) -> PresentBlock:
     """The present block of ``model`` (see the module docstring); computed once per model record."""
-    hit = _BLOCKS.get(id(model))
-    if hit is None or hit[0] is not model:
-        hit = _BLOCKS[id(model)] = (model, _block_of(model))
-    return hit[1]
+    return _BLOCKS(model)
 
 
 def _block_of(model: ServoModel) -> PresentBlock:
@@ -155,3 +147,6 @@ def _block_of(model: ServoModel) -> PresentBlock:
     if end - start > MAX_SPAN:  # too far apart for one read: position only, loads not read
         start, end, load = position.address, position.address + position.size, None
     return PresentBlock(Register(start, end - start, access="r"), position, load, model.byte_order)
+
+
+_BLOCKS: PerModel[PresentBlock] = PerModel(_block_of)

@@ -5,6 +5,8 @@ convention (byte strings written out by hand from the control tables cited in ``
 from __future__ import annotations
 
 import dataclasses
+import gc
+import weakref
 from types import MappingProxyType
 
 import pytest
@@ -187,11 +189,22 @@ def test_a_load_exactly_max_span_from_the_block_start_is_still_read():
     assert block.byte_order == base.byte_order == "little"
 
 
-def test_a_cached_block_of_another_model_under_the_same_id_is_not_handed_out():
-    from bridge.buses import present
+def test_a_block_is_worked_out_once_per_model_record_not_per_name():
+    from bridge.servo_models import PerModel
 
-    sts, scs = get_model("sts3215"), get_model("scs0009")
-    present._BLOCKS[id(sts)] = (scs, present_block(scs))  # an id reused by a model since collected
-    block = present_block(sts)
-    assert block.byte_order == "little" and present._BLOCKS[id(sts)] == (sts, block)
-    assert present_block(sts) is block  # and kept from then on
+    made = []
+    per = PerModel(lambda m: made.append(m) or len(made))
+    sts = get_model("sts3215")
+    same_name = dataclasses.replace(sts)  # equal fields, another record
+    assert [per(sts), per(sts), per(same_name), per(sts)] == [1, 1, 2, 1]
+    assert made[0] is sts and made[1] is same_name and len(made) == 2
+    per.clear()
+    assert per(sts) == 3
+    # the cache holds the record: its id cannot go to another model while its value is kept
+    gone = dataclasses.replace(sts)
+    alive = weakref.ref(gone)
+    per(gone)
+    del gone
+    gc.collect()
+    assert alive() is not None
+    assert present_block(sts) is present_block(sts)  # the shipped blocks are kept the same way
