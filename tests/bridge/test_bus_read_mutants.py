@@ -275,6 +275,32 @@ def test_a_model_without_a_health_block_has_no_health_plan():
         bus._reg_of(1, HEALTH_BLOCK)
 
 
+def test_a_health_block_is_read_only_and_found_whichever_register_comes_first():
+    from bridge.buses.health import health_block
+    from bridge.servo_models import Register
+
+    xl = get_model(XL)
+    block = health_block(xl)  # voltage @144 (2), temperature @146 (1)
+    assert (block.register, block.byte_order) == (Register(144, 3, access="r"), "little")
+    regs = dict(xl.registers)
+    regs["present_temperature"] = Register(144, 1, access="r")
+    regs["present_input_voltage"] = Register(145, 2, access="r")
+    swapped = dataclasses.replace(xl, name="temperature-first", registers=MappingProxyType(regs))
+    block = health_block(swapped)
+    assert block.register == Register(144, 3, access="r")
+    assert block.split(int.from_bytes(bytes([40, 120, 0]), "little")) == (pytest.approx(12.0), 40)
+
+
+def test_a_model_without_a_voltage_register_has_no_health_block():
+    from bridge.buses.health import VOLTAGE_REGISTERS, health_block
+
+    xl = get_model(XL)
+    regs = {k: v for k, v in xl.registers.items() if k not in VOLTAGE_REGISTERS}
+    assert (
+        health_block(dataclasses.replace(xl, name="no-voltmeter", registers=MappingProxyType(regs))) is None
+    )
+
+
 # ------------------------------------------------------------------ status decoding
 class _Statuses(MockBus):
     """A mock whose replies carry the status bytes in ``bytes_of`` {id: byte} (others: the mock's),
