@@ -74,6 +74,22 @@ def test_a_hand_on_two_buses_is_read_as_each_bus_reads_in_the_joint_maps_order(t
     ] == [np.int64, np.int64, np.bool_, np.bool_, np.float64, np.int64]
 
 
+def test_a_bus_that_also_carries_a_servo_the_hand_does_not_name_is_read_for_the_hands_only(tmp_path):
+    hand = _two_bus_hand(tmp_path)
+    clock = ManualClock(1.5)
+    buses = {n: bus_for(hand, n, clock=clock) for n in hand.buses}
+    aux = buses["aux"]
+    servos = {**aux.servos, 99: aux.servos[13]}  # another device on the same line
+    buses["aux"] = type(aux)(servos=servos, clock=clock, port=aux.port)
+    driver = Driver(hand, buses, ReplaySource(_targets(), DT), clock=clock, sleep=clock.advance)
+    for bus in buses.values():
+        bus.open()
+    buses["aux"].fail_reads(99, None)  # were it read, its failure would count
+    read = driver._read()
+    assert read.ids == driver.jointmap.ids and 99 not in read.ids and read.ok.all()
+    assert buses["aux"].stats.read_failures[99] == 0
+
+
 def test_a_one_bus_read_hands_on_the_buss_times_and_tries():
     driver, buses = _driver(load_hand("mock25").with_mock_buses())
     assert driver._one_read
@@ -148,6 +164,18 @@ def test_a_servo_is_not_stale_for_a_bus_not_read_yet_nor_when_it_answers(tmp_pat
     driver._last_fresh[driver.jointmap.index[2]] = 1.5  # the one that fails was fresh just now
     read = driver._read()  # a servo that answered is never stale, however old its last position
     assert not read.ok[driver.jointmap.index[2]] and read.ok.sum() == 24
+
+
+def test_a_stale_servo_of_the_last_bus_read_stops_the_read_itself(tmp_path):
+    driver, buses = _driver(_two_bus_hand(tmp_path))
+    for bus in buses.values():
+        bus.open()
+    stale = driver.config.stale_limit_s
+    driver._last_fresh[:] = 1.5  # fresh just now, but servo 20 (on aux, read last; not its first)
+    driver._last_fresh[driver.jointmap.index[20]] = 1.5 - 2 * stale
+    buses["aux"].fail_reads(20, None)
+    with pytest.raises(DriveFaultError, match=r"servo 20\b"):
+        driver._read()
 
 
 def test_read_failures_count_each_servo_once_the_first_in_the_map_too():
