@@ -177,25 +177,41 @@ def model_by_number(protocol: str, number: int) -> ServoModel | None:
     return None
 
 
+def value_range(reg: Register) -> tuple[int, int]:
+    """The host integers ``reg`` holds, ``(lo, hi)`` inclusive: unsigned, sign-magnitude (the sign
+    bit apart: ±(2^sign_bit − 1)) or two's complement."""
+    bits = 8 * reg.size
+    if reg.sign_bit is None:
+        return 0, (1 << bits) - 1
+    if reg.sign_magnitude:
+        limit = (1 << reg.sign_bit) - 1
+        return -limit, limit
+    return -(1 << (bits - 1)), (1 << (bits - 1)) - 1
+
+
+def _misfit(reg: Register, value: int) -> ValueError:
+    lo, hi = value_range(reg)
+    bits = 8 * reg.size
+    if reg.sign_bit is None:
+        return ValueError(f"{value} does not fit an unsigned {bits}-bit register (0..{hi})")
+    if reg.sign_magnitude:
+        return ValueError(f"{value} exceeds the sign-magnitude limit ±{hi}")
+    return ValueError(f"{value} does not fit a signed {bits}-bit register ({lo}..{hi})")
+
+
 def encode_value(reg: Register, value: int) -> int:
     """A signed host integer -> the register's raw unsigned form (two's complement or sign-magnitude).
 
-    Raises ValueError naming the limit when the value does not fit.
+    Raises ValueError naming the limit when the value does not fit (``value_range``).
     """
-    bits = 8 * reg.size
+    lo, hi = value_range(reg)
+    if not lo <= value <= hi:
+        raise _misfit(reg, value)
     if reg.sign_bit is None:
-        if not 0 <= value < (1 << bits):
-            raise ValueError(f"{value} does not fit an unsigned {bits}-bit register (0..{(1 << bits) - 1})")
         return value
     if reg.sign_magnitude:
-        limit = (1 << reg.sign_bit) - 1
-        if abs(value) > limit:
-            raise ValueError(f"{value} exceeds the sign-magnitude limit ±{limit}")
         return (-value) | (1 << reg.sign_bit) if value < 0 else value
-    lo, hi = -(1 << (bits - 1)), (1 << (bits - 1)) - 1
-    if not lo <= value <= hi:
-        raise ValueError(f"{value} does not fit a signed {bits}-bit register ({lo}..{hi})")
-    return value & ((1 << bits) - 1)
+    return value & ((1 << (8 * reg.size)) - 1)
 
 
 def decode_value(reg: Register, raw: int) -> int:
@@ -212,13 +228,7 @@ def decode_value(reg: Register, raw: int) -> int:
 
 def encode_all(reg: Register, values: list[int]) -> list[int]:
     """``encode_value(reg, v)`` of each value (the same errors, for the first that does not fit)."""
-    bits = 8 * reg.size
-    if reg.sign_bit is None:
-        lo, hi = 0, (1 << bits) - 1
-    elif reg.sign_magnitude:
-        lo, hi = -((1 << reg.sign_bit) - 1), (1 << reg.sign_bit) - 1
-    else:
-        lo, hi = -(1 << (bits - 1)), (1 << (bits - 1)) - 1
+    lo, hi = value_range(reg)
     if not values or not (lo <= min(values) and max(values) <= hi):
         return [encode_value(reg, v) for v in values]
     if reg.sign_bit is None:
@@ -226,7 +236,7 @@ def encode_all(reg: Register, values: list[int]) -> list[int]:
     if reg.sign_magnitude:
         sign = 1 << reg.sign_bit
         return [(-v) | sign if v < 0 else v for v in values]
-    mask = (1 << bits) - 1
+    mask = (1 << (8 * reg.size)) - 1
     return [v & mask for v in values]
 
 
@@ -244,8 +254,3 @@ def decode_all(reg: Register, raws: list[int]) -> list[int]:
 def to_bytes(model: ServoModel, reg: Register, raw: int) -> bytes:
     """Raw register value -> bytes in the model's byte order."""
     return raw.to_bytes(reg.size, model.byte_order)
-
-
-def from_bytes(model: ServoModel, data: bytes) -> int:
-    """Bytes in the model's byte order -> raw register value."""
-    return int.from_bytes(data, model.byte_order)

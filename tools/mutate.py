@@ -102,6 +102,7 @@ MODULES: dict[str, tuple[str, ...]] = {
     # the models' registers and value encoding: every goal and reading goes through them
     "bridge/servo_models.py": (
         *_BUS_TESTS,
+        "tests/bridge/test_servo_models_mutants.py",
         "tests/bridge/test_model_data.py",
         "tests/bridge/test_handfile_models.py",
         "tests/emulator/test_wire_sizes.py",

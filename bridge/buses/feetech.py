@@ -5,9 +5,10 @@ Byte order. The SDK keeps its byte order in a module global (``SCS_END``) that `
 sets, so two Feetech buses of different series in one process would fight over it (docs/protocols.md
 §3.2). These buses never touch it: the packet handler is made directly (its framing -- checksum,
 header search, lengths -- does not depend on the order), every register value is encoded and decoded
-here per servo model (``servo_models.to_bytes`` / ``from_bytes``), and the SDK only ever sees raw
-byte lists (``GroupSyncWrite.addParam``, ``readTxRx``, ``writeTxRx``). Its ``ping()``, which decodes
-the model number with the global, is replaced by PING + READ(model number) decoded here. Whatever
+here per servo model (``servo_models.to_bytes`` / ``int.from_bytes`` in its byte order), and the SDK
+only ever sees raw byte lists (``GroupSyncWrite.addParam``, ``readTxRx``, ``writeTxRx``). Its
+``ping()``, which decodes the model number with the global, is replaced by PING + READ(model number)
+decoded here. Whatever
 another library sets ``SCS_END`` to, an STS and an SCS bus in one process both stay correct.
 
 Draining. The SDK's ``clearPort`` only flushes output; ``UrlPort.clearPort`` (called before every

@@ -2,9 +2,9 @@
 
 The SDKs are used for framing only (checksums/CRC, byte stuffing, the receive state machine);
 register values are encoded and decoded here per servo model (``servo_models.to_bytes`` /
-``from_bytes``), never with the SDKs' word helpers -- whose byte order, in the Feetech SDK, is a
-module global. A sync read collects its replies by the ID each carries (``collect_replies``), so a
-servo that does not answer costs only its own value.
+``int.from_bytes`` in its byte order), never with the SDKs' word helpers -- whose byte order, in the
+Feetech SDK, is a module global. A sync read collects its replies by the ID each carries
+(``collect_replies``), so a servo that does not answer costs only its own value.
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ __all__ = ["SerialSdkBus"]
 class SerialSdkBus(Bus):
     """The part of a ``Bus`` that is the same for both vendor SDKs: the port (``UrlPort``), byte
     counting, draining, and register access through the SDK's framing with bytes encoded here
-    (``servo_models.to_bytes`` / ``from_bytes``, per model), never through the SDK's word helpers.
+    (``servo_models.to_bytes`` / ``int.from_bytes``, in each model's byte order), never through the
+    SDK's word helpers.
 
     Subclasses set the packet offsets and provide ``_sdk()``, ``_new_packet_handler()``, ``_rx()``
     and ``_ping()``.
