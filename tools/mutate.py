@@ -243,6 +243,15 @@ def _results(copy: Path, module: str) -> dict:
     source = (copy / module).read_text(encoding="utf-8").splitlines()
     counts: dict[str, int] = {}
     survivors = []
+    alive = sum(
+        1 for c in meta["exit_code_by_key"].values() if status_by_exit_code[c] not in (*KILLED, "skipped")
+    )
+    if alive:  # one ``mutmut show`` each, a few seconds apiece: say so, or a long wait looks like a hang
+        print(
+            f"mutate.py: {module}: reading the diffs of the {alive} mutants not killed",
+            file=sys.stderr,
+            flush=True,
+        )
     for name, code in sorted(meta["exit_code_by_key"].items()):
         status = status_by_exit_code[code]
         counts[status] = counts.get(status, 0) + 1
