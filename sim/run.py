@@ -29,7 +29,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import metrics
-from .infra.jit import compile_level, copy1, copy2, jit
+from .infra.jit import compile_callees, compile_level, copy1, copy2, jit
 from .metrics import ACC_DTYPE, Metrics
 from .model import Model, build_model
 from .names import JOINTS, PARTICLES
@@ -247,23 +247,26 @@ def compile_simulation(motion: bool = False, sensed: bool = False) -> float:
     """Compile (or load) everything a run needs, now; returns the seconds it took.
 
     numba compiles one function at a time in a process. Where the cache is empty and a second core
-    is free, a helper process compiles the entry points other than the run loop (the start, the
-    metrics, the kinematics used by the model) while this one compiles the run loop, the biggest;
-    both write the same cache, and this process then loads the helper's part. If the helper fails,
-    this process compiles what is missing itself. ``motion``: the run loop of a batch with a
-    recording (numba compiles it apart from the planner's, without the recording's branches);
+    is free, this process compiles the run loop, the biggest, while a helper process compiles the
+    functions the run loop calls (it types the run loop, which compiles each callee, and stops before
+    generating the loop's code; it goes through the callees last to first, this process first to
+    last, and each loads from the cache what the other compiled), then the other entry points (the
+    start, the metrics, the kinematics used by the model), which this process then loads. If the
+    helper fails, this process compiles what is missing itself. ``motion``: the run loop of a batch
+    with a recording (numba compiles it apart from the planner's, without the recording's branches);
     ``sensed``: the run loop of a simulation that takes a physical hand's input (``sim.sensed``)."""
     start = time.perf_counter()
     with compile_level():
-        helper = _compile_helper() if needs_compile(motion, sensed) and _free_cores() > 1 else None
+        split = needs_compile(motion, sensed) and _free_cores() > 1
+        helper = _compile_helper(motion, sensed) if split else None
         try:
-            sc = _warm_up_scenario(motion)
-            if helper is not None:
-                _compile_run_loop(build_model(sc), sensed)
+            if helper is not None:  # the run loop first (no model: it would compile the kinematics)
+                _compile_run_loop(_run_loop_args(_placeholder_par(), motion, sensed))
                 try:
                     helper.wait(timeout=_HELPER_TIMEOUT_S)
                 except subprocess.TimeoutExpired:
                     pass  # it is killed below; what it did not cache is compiled here
+            sc = _warm_up_scenario(motion)
             if sensed:
                 sim = Simulation(build_model(sc))
                 sim.advance(1, sensed=no_sensing(1))
@@ -280,10 +283,20 @@ def compile_simulation(motion: bool = False, sensed: bool = False) -> float:
 _HELPER_TIMEOUT_S = 120.0
 
 
-def compile_all_but_the_run_loop() -> None:
-    """The helper's part of :func:`compile_simulation` (run in its own process)."""
+def compile_all_but_the_run_loop(motion: bool = False, sensed: bool = False) -> None:
+    """The helper's part of :func:`compile_simulation` (run in its own process): the functions the
+    run loop calls, by typing the run loop (its own code is the main process's part), then the other
+    entry points (the start, the metrics, the kinematics used by the model)."""
     with compile_level():
-        Simulation(build_model(_warm_up_scenario())).metrics()
+        compile_callees(_run, *_run_loop_args(_placeholder_par(), motion, sensed))
+        Simulation(build_model(_warm_up_scenario(motion))).metrics()
+
+
+def _placeholder_par() -> np.recarray:
+    """One scenario's parameters, of the type a model's have (unset: for compiling)."""
+    from .model import PARAM_DTYPE
+
+    return np.recarray(1, dtype=PARAM_DTYPE)
 
 
 def _warm_up_scenario(motion: bool = False) -> Scenario:
@@ -293,14 +306,21 @@ def _warm_up_scenario(motion: bool = False) -> Scenario:
     return with_overrides(load_scenario("default"), values)
 
 
-def _compile_run_loop(model: Model, sensed: bool = False) -> None:
-    """Compile ``_run`` alone (for the model's kind of batch, with or without recordings, with or
-    without a physical hand's input): zero steps over placeholder states (nothing else is called)."""
-    s, n = new_state(model.batch), new_state(model.batch)
-    acc = np.zeros(model.batch, dtype=ACC_DTYPE).view(np.recarray)
-    rec = new_trajectory(0, model.batch)
-    z = no_sensing(model.batch) if sensed else None
-    _run(model.par, s, n, acc, 0, 0, new_scratch(), rec, False, model.motion, z)
+def _run_loop_args(par: np.recarray, motion: bool = False, sensed: bool = False) -> tuple:
+    """Arguments of ``_run`` for zero steps over placeholder states, of the types a run passes it
+    (with or without recordings, with or without a physical hand's input)."""
+    batch = par.shape[0]
+    s, n = new_state(batch), new_state(batch)
+    acc = np.zeros(batch, dtype=ACC_DTYPE).view(np.recarray)
+    rec = new_trajectory(0, batch)
+    m = np.zeros((1, batch, len(JOINTS))) if motion else None
+    z = no_sensing(batch) if sensed else None
+    return (par, s, n, acc, 0, 0, new_scratch(), rec, False, m, z)
+
+
+def _compile_run_loop(args: tuple) -> None:
+    """Compile ``_run`` alone: zero steps (nothing else is called)."""
+    _run(*args)
 
 
 def _free_cores() -> int:
@@ -310,11 +330,11 @@ def _free_cores() -> int:
         return os.cpu_count() or 1
 
 
-def _compile_helper() -> subprocess.Popen | None:
+def _compile_helper(motion: bool, sensed: bool) -> subprocess.Popen | None:
     """Start the helper process, or None if it cannot start (this process then compiles it all)."""
     root = str(Path(__file__).resolve().parent.parent)
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (root, os.environ.get("PYTHONPATH")))))
-    code = "from sim.run import compile_all_but_the_run_loop as f; f()"
+    code = f"from sim.run import compile_all_but_the_run_loop as f; f({motion}, {sensed})"
     try:
         return subprocess.Popen(
             [sys.executable, "-c", code],

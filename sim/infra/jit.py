@@ -57,6 +57,53 @@ def refresh_cache(root: Path = _SIM) -> bool:
 refresh_cache()
 
 
+def _copy_inlined_ir_once() -> None:
+    """Make numba's inlining copy a callee's IR in linear time (it copied it in quadratic time).
+
+    ``@jit(inline=True)`` inlines at numba's IR level (``InlineWorker.inline_ir``), which copies the
+    callee's IR twice with ``copy.deepcopy`` of one block at a time. Every variable of a block refers
+    to the function's scope, which holds every variable of the function, so each block's copy copied
+    the whole scope again: blocks × variables, for the step with all its stages inlined, twice per
+    inlining. Measured: 4 s of the run loop's 16 s compile. Here the blocks of one IR are copied with
+    one ``deepcopy`` memo, so the scope is copied once and the copies share it as the original blocks
+    do; the inlined IR is the same. Does nothing if numba's inliner is not the one this was written
+    for (then it only stays slower)."""
+    import copy
+    import types
+
+    from numba.core import inline_closurecall as icc
+    from numba.core import ir
+
+    worker = getattr(icc, "InlineWorker", None)
+    inline_ir = getattr(worker, "inline_ir", None)
+    if inline_ir is None or getattr(icc, "copy", None) is not copy or getattr(inline_ir, "_one_memo", False):
+        return
+    memo: dict = {"scope": None, "memo": {}}
+
+    def deepcopy(x, m=None):
+        if m is None and isinstance(x, ir.Block):
+            if memo["scope"] is not x.scope or id(x) in memo["memo"]:  # another IR, or this one again
+                memo["scope"], memo["memo"] = x.scope, {}
+            return copy.deepcopy(x, memo["memo"])
+        return copy.deepcopy(x, m)
+
+    shim = types.SimpleNamespace(deepcopy=deepcopy, copy=copy.copy)
+
+    def patched(self, *args, **kwargs):
+        icc.copy = shim
+        try:
+            return inline_ir(self, *args, **kwargs)
+        finally:
+            icc.copy = copy
+            memo["scope"], memo["memo"] = None, {}
+
+    patched._one_memo = True
+    worker.inline_ir = patched
+
+
+_copy_inlined_ir_once()
+
+
 # LLVM optimisation level of the simulation's first compile. Measured with tools/bench_sim.py: level 1
 # compiles about 2 s (12 %) faster than numba's default 3 and runs as fast (the step is scalar,
 # branchy code that level 3's vectorisers do not help); level 0 runs 10x slower.
@@ -116,3 +163,79 @@ def fill1(dst, value):
     """``dst[:] = value`` for a 1-D array."""
     for i in range(dst.shape[0]):
         dst[i] = value
+
+
+class _TypedError(Exception):
+    """Raised after the type inference of :func:`compile_callees`: the function's own code is not wanted."""
+
+
+def _typing_pipeline():
+    """A numba compiler (``pipeline_class``) that runs the untyped passes and the type inference with
+    the blocks in reverse order, and stops."""
+    from numba.core import compiler, compiler_machinery, typed_passes
+
+    @compiler_machinery.register_pass(mutates_CFG=False, analysis_only=True)
+    class _Backwards(compiler_machinery.AnalysisPass):
+        # numba's type inference goes through the blocks in the order of their labels, typing each
+        # call once its arguments' types are known, and compiles a callee when it first types a call
+        # to it; the labels are mirrored (the IR is typed and dropped, never lowered)
+        _name = "graspbridge_blocks_backwards"
+
+        def __init__(self):
+            compiler_machinery.AnalysisPass.__init__(self)
+
+        def run_pass(self, state):
+            from numba.core import ir
+
+            labels = sorted(state.func_ir.blocks)
+            mirror = {label: labels[0] + labels[-1] - label for label in labels}
+            for block in state.func_ir.blocks.values():
+                term = block.terminator
+                if isinstance(term, ir.Jump):
+                    term.target = mirror[term.target]
+                elif isinstance(term, ir.Branch):
+                    term.truebr, term.falsebr = mirror[term.truebr], mirror[term.falsebr]
+                for inst in block.find_exprs(op="phi"):
+                    inst.incoming_blocks = [mirror[b] for b in inst.incoming_blocks]
+            state.func_ir.blocks = {mirror[k]: v for k, v in state.func_ir.blocks.items()}
+            return False
+
+    @compiler_machinery.register_pass(mutates_CFG=False, analysis_only=True)
+    class _Stop(compiler_machinery.AnalysisPass):
+        _name = "graspbridge_stop_after_typing"
+
+        def __init__(self):
+            compiler_machinery.AnalysisPass.__init__(self)
+
+        def run_pass(self, state):
+            raise _TypedError
+
+    class TypingOnly(compiler.CompilerBase):
+        def define_pipelines(self):
+            pm = compiler_machinery.PassManager("typing_only")
+            pm.passes.extend(compiler.DefaultPassBuilder.define_untyped_pipeline(self.state).passes)
+            pm.add_pass(_Backwards, "type the blocks last first")
+            pm.add_pass(typed_passes.NopythonTypeInference, "nopython frontend")
+            pm.add_pass(_Stop, "stop before lowering")
+            pm.finalize()
+            return [pm]
+
+    return TypingOnly
+
+
+def compile_callees(fn, *args) -> bool:
+    """Compile (into the cache) the compiled functions that ``fn`` calls with ``args``, as compiling
+    ``fn`` would, without generating ``fn``'s own code: numba's untyped passes (the inlining) and its
+    type inference, which compiles each callee for the types it is called with, and no lowering.
+
+    A helper process does this while another compiles ``fn`` itself (``sim.run``): numba compiles
+    one function at a time per process, and ``fn``'s type inference compiles its callees first to
+    last; this goes through them last to first, so the two meet in the middle, and the other process
+    loads from the cache what this one compiled. Returns whether it got through the typing."""
+    options = {"nogil": True, "error_model": "numpy", **_NO_NRT}
+    typer = numba.njit(pipeline_class=_typing_pipeline(), **options)(fn.py_func)
+    try:
+        typer.compile(tuple(fn.typeof_pyval(a) for a in args))
+    except _TypedError:
+        return True
+    return False

@@ -85,11 +85,14 @@ _CACHED = (
 
 
 def test_a_first_compile_is_split_with_a_helper_and_leaves_everything_cached(tmp_path):
-    """compile_simulation's helper process compiles every entry point but the run loop (which this
-    process compiles meanwhile); after compile_simulation a new process finds everything cached."""
+    """compile_simulation's helper process compiles the functions the run loop calls (typing it, not
+    generating its code) and every entry point but the run loop (which this process compiles
+    meanwhile); after compile_simulation a new process finds everything cached."""
     cache = str(tmp_path)
     _in_fresh_process("from sim.run import compile_all_but_the_run_loop as f; f()", cache)
     cached = json.loads(_in_fresh_process(_CACHED, cache))
     assert cached.pop("_run") is False and all(cached.values()), cached
+    callee = "import sim.fingers as f; print(bool(f.close_fingers._cache._cache_file._load_index()))"
+    assert _in_fresh_process(callee, cache) == "True"  # called by the run loop's step only
     _in_fresh_process("from sim.run import compile_simulation; compile_simulation()", cache)
     assert _in_fresh_process("from sim.run import needs_compile; print(needs_compile())", cache) == "False"
